@@ -1,0 +1,67 @@
+# Unitree A1: every number trot's controller and backends use.
+# Geometry and masses are read from pybullet_data/a1/a1.urdf (tests/test_robot.py checks them);
+# limits from Unitree's SDK; controller values from Bhounsule & Yang (2023) and from tuning on
+# PyBullet (see README, "Where the numbers come from").
+name: a1
+urdf: a1/a1.urdf                 # relative to pybullet_data
+legs: [FR, FL, RR, RL]           # Unitree's order; joint index = 3*leg + (0 hip, 1 thigh, 2 calf)
+
+geometry:
+  hip:                           # m, hip (roll) axis from the trunk origin, trunk frame
+    FR: [0.183, -0.047, 0.0]
+    FL: [0.183, 0.047, 0.0]
+    RR: [-0.183, -0.047, 0.0]
+    RL: [-0.183, 0.047, 0.0]
+  hip_offset: 0.08505            # m, hip axis to thigh joint, outward (-y right legs, +y left)
+  thigh_length: 0.2              # m
+  calf_length: 0.2               # m, knee to foot centre
+  foot_radius: 0.02              # m
+  trunk_com: [0.012731, 0.002186, 0.000515]   # m, trunk centre of mass from the trunk origin
+
+mass:
+  total: 12.458                  # kg, whole robot (the stance feed-forward's point mass)
+  # Leg links: [mass kg, centre of mass in the link frame (m)]. hip rotates with q0 about the
+  # hip axis, thigh with q1 about the thigh joint, calf with q2 about the knee, foot is fixed
+  # at the calf's end.
+  links:
+    FR: {hip: [0.696, [-0.003311, -0.000635, 0.000031]], thigh: [1.013, [-0.003237, 0.022327, -0.027326]], calf: [0.166, [0.006435, 0.0, -0.107388]], foot: [0.06, [0.0, 0.0, 0.0]]}
+    FL: {hip: [0.696, [-0.003311, 0.000635, 0.000031]], thigh: [1.013, [-0.003237, -0.022327, -0.027326]], calf: [0.166, [0.006435, 0.0, -0.107388]], foot: [0.06, [0.0, 0.0, 0.0]]}
+    RR: {hip: [0.696, [0.003311, -0.000635, 0.000031]], thigh: [1.013, [-0.003237, 0.022327, -0.027326]], calf: [0.166, [0.006435, 0.0, -0.107388]], foot: [0.06, [0.0, 0.0, 0.0]]}
+    RL: {hip: [0.696, [0.003311, 0.000635, 0.000031]], thigh: [1.013, [-0.003237, -0.022327, -0.027326]], calf: [0.166, [0.006435, 0.0, -0.107388]], foot: [0.06, [0.0, 0.0, 0.0]]}
+
+joints:
+  limits:                        # rad, same for every leg (Unitree SDK = URDF)
+    hip: [-0.802851455917, 0.802851455917]
+    thigh: [-1.0471975512, 4.18879020479]
+    calf: [-2.69653369433, -0.916297857297]
+  torque_limit: 33.5             # N·m, every joint
+  velocity_limit: 21.0           # rad/s
+  kp_max: 200.0                  # N·m/rad, largest gain the safety layer lets through
+  kd_max: 10.0                   # N·m·s/rad
+
+controller:
+  rate: 500.0                    # Hz, controller tick (the A1's motor boards take commands at 500 Hz)
+  t_s: 0.2                       # s, stance (and swing) time of each diagonal pair
+  h0: 0.3                        # m, foot below the hip when standing and in stance
+  h_cl: 0.1                      # m, ground clearance at mid-swing
+  kp: 50.0                       # N·m/rad, every joint, every phase
+  kd: 5.0                        # N·m·s/rad (the paper's 10 chatters without rotor armature)
+  t_limp: 1.0                    # s, zero torque at start-up
+  t_stand: 2.0                   # s, quintic from the current feet to the standing pose
+  liftoff_hold: 0.005            # s, a swing leg keeps its stance feed-forward this long
+
+command_limits:                  # the controller saturates U = (vx, vy, omega) to these
+  vx: 1.0                        # m/s
+  vy: 0.3                        # m/s
+  omega: 1.0                     # rad/s
+
+fall:                            # a run fails (exit 1) once trotting if either is crossed
+  min_height: 0.15               # m, trunk origin above the ground
+  max_tilt: 0.8                  # rad, |roll| or |pitch|
+
+sim:
+  physics_rate: 1000.0           # Hz, PyBullet step and motor PD evaluation
+  friction: 0.8                  # foot-ground friction coefficient
+  start_height: 0.12             # m, trunk origin at spawn, legs folded (the A1 lying down)
+  start_q: [0.0, 1.15, -2.65]    # rad, hip/thigh/calf of every leg at spawn
+  start_noise: 0.02              # rad, uniform joint-angle jitter at spawn, drawn from --seed

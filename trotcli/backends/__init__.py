@@ -1,0 +1,1 @@
+"""Backends: where joint commands go and robot state comes from (simulator or robot)."""

@@ -1,0 +1,167 @@
+"""The simulated A1 in PyBullet: plane + pybullet_data/a1/a1.urdf, motor PD at physics rate.
+
+The controller's joint command (q_ref, q̇_ref, Kp, Kd, τ_ff) is held for one control period
+while the PD is re-evaluated at every physics step, as the A1's motor boards do (at 10 kHz).
+Evaluating the PD at 1 kHz is what keeps Kd = 5 stable on a URDF without rotor armature.
+Fixed time step and no wall clock inside the loop: a mission and a seed give one trajectory.
+"""
+
+from __future__ import annotations
+
+import random
+import time
+from math import sqrt
+
+import pybullet
+import pybullet_data
+from pybullet_utils.bullet_client import BulletClient
+
+from trotcli.control.types import JointCommand, RobotState
+from trotcli.robot import JOINT_NAMES, LEG_NAMES, Robot
+
+_URDF_JOINT = {"hip": "hip_joint", "thigh": "upper_joint", "calf": "lower_joint"}
+
+
+def quat_rotate(q, v):
+    """Rotate v by unit quaternion q = (w, x, y, z)."""
+    w, x, y, z = q
+    vx, vy, vz = v
+    # t = 2 (q_vec x v); v' = v + w t + q_vec x t
+    tx = 2.0 * (y * vz - z * vy)
+    ty = 2.0 * (z * vx - x * vz)
+    tz = 2.0 * (x * vy - y * vx)
+    return (
+        vx + w * tx + (y * tz - z * ty),
+        vy + w * ty + (z * tx - x * tz),
+        vz + w * tz + (x * ty - y * tx),
+    )
+
+
+class PyBulletBackend:
+    """Simulated A1. `reset()` spawns it, `step(cmd)` advances one control period."""
+
+    name = "sim"
+
+    def __init__(self, robot: Robot, *, gui: bool = False, realtime: bool = False, seed: int = 0):
+        self.robot = robot
+        self.gui = gui
+        self.realtime = realtime or gui
+        self.seed = seed
+        sim = robot.sim
+        self.dt = 1.0 / sim.physics_rate
+        self.substeps = round(sim.physics_rate / robot.controller.rate)
+        self.p = BulletClient(connection_mode=pybullet.GUI if gui else pybullet.DIRECT)
+        p = self.p
+        p.setAdditionalSearchPath(pybullet_data.getDataPath())
+        if gui:
+            p.configureDebugVisualizer(pybullet.COV_ENABLE_GUI, 0)
+        p.setGravity(0, 0, -9.81)
+        p.setTimeStep(self.dt)
+        self.plane = p.loadURDF("plane.urdf")
+        p.changeDynamics(self.plane, -1, lateralFriction=1.0)  # friction multiplies: feet set μ
+        self.body = p.loadURDF(robot.urdf, [0, 0, sim.start_height], useFixedBase=False)
+        names = {}
+        for j in range(p.getNumJoints(self.body)):
+            info = p.getJointInfo(self.body, j)
+            names[info[1].decode()] = j
+            names["link:" + info[12].decode()] = j
+        self.joints = [names[f"{leg}_{_URDF_JOINT[jn]}"] for leg in LEG_NAMES for jn in JOINT_NAMES]
+        self.toes = [names[f"link:{leg}_toe"] for leg in LEG_NAMES]
+        self._toe_leg = {link: i for i, link in enumerate(self.toes)}
+        for link in self.toes:
+            p.changeDynamics(self.body, link, lateralFriction=sim.friction)
+        # the default velocity motors would fight the torques; switch them off once
+        all_j = list(range(p.getNumJoints(self.body)))
+        p.setJointMotorControlArray(
+            self.body, all_j, pybullet.VELOCITY_CONTROL, forces=[0] * len(all_j)
+        )
+        self._com = p.getDynamicsInfo(self.body, -1)[3]  # trunk CoM from the trunk origin
+        self.t = 0.0
+        self._tau = [0.0] * 12
+        self._wall0 = None
+
+    def reset(self) -> RobotState:
+        """Spawn the robot lying down (legs folded), joints jittered by the seed."""
+        p, sim = self.p, self.robot.sim
+        rng = random.Random(self.seed)
+        for i, j in enumerate(self.joints):
+            q = sim.start_q[i % 3] + rng.uniform(-sim.start_noise, sim.start_noise)
+            lo, hi = self.robot.q_min[i], self.robot.q_max[i]
+            p.resetJointState(self.body, j, min(max(q, lo), hi), 0.0)
+        com_w = self._com  # trunk upright: CoM offset is the same in the world
+        p.resetBasePositionAndOrientation(
+            self.body, [com_w[0], com_w[1], sim.start_height + com_w[2]], [0, 0, 0, 1]
+        )
+        p.resetBaseVelocity(self.body, [0, 0, 0], [0, 0, 0])
+        self.t = 0.0
+        self._tau = [0.0] * 12
+        self._js = p.getJointStates(self.body, self.joints)
+        self._wall0 = time.perf_counter()
+        return self.state()
+
+    def step(self, cmd: JointCommand) -> RobotState:
+        """Hold `cmd` for one control period, closing the motor PD at every physics step."""
+        p, body, joints = self.p, self.body, self.joints
+        lim = self.robot.torque_limit
+        qr, dqr, kp, kd, ff = cmd.q, cmd.dq, cmd.kp, cmd.kd, cmd.tau
+        js = self._js
+        tau = self._tau
+        torque = pybullet.TORQUE_CONTROL
+        for _ in range(self.substeps):
+            for i in range(12):
+                s = js[i]
+                t = ff[i] + kp[i] * (qr[i] - s[0]) + kd[i] * (dqr[i] - s[1])
+                tau[i] = lim if t > lim else (-lim if t < -lim else t)
+            p.setJointMotorControlArray(body, joints, torque, forces=tau)
+            p.stepSimulation()
+            js = p.getJointStates(body, joints)
+        self._js = js
+        self.t += self.substeps * self.dt
+        if self.realtime:
+            ahead = self.t - (time.perf_counter() - self._wall0)
+            if ahead > 0:
+                time.sleep(ahead)
+        return self.state()
+
+    def state(self) -> RobotState:
+        p, body = self.p, self.body
+        pos_c, orn = p.getBasePositionAndOrientation(body)
+        v_c, w_w = p.getBaseVelocity(body)
+        quat = (orn[3], orn[0], orn[1], orn[2])
+        # PyBullet's base frame is the trunk's centre of mass: move to the trunk origin
+        off = quat_rotate(quat, self._com)
+        pos = (pos_c[0] - off[0], pos_c[1] - off[1], pos_c[2] - off[2])
+        # v_origin = v_com - ω × off
+        vel = (
+            v_c[0] - (w_w[1] * off[2] - w_w[2] * off[1]),
+            v_c[1] - (w_w[2] * off[0] - w_w[0] * off[2]),
+            v_c[2] - (w_w[0] * off[1] - w_w[1] * off[0]),
+        )
+        inv = (quat[0], -quat[1], -quat[2], -quat[3])
+        gyro = quat_rotate(inv, w_w)
+        contact = [False] * 4
+        for c in p.getContactPoints(bodyA=body, bodyB=self.plane):
+            leg = self._toe_leg.get(c[3])
+            if leg is not None:
+                contact[leg] = True
+        js = self._js
+        n = sqrt(sum(c * c for c in quat))
+        quat = (quat[0] / n, quat[1] / n, quat[2] / n, quat[3] / n)
+        return RobotState(
+            t=self.t,
+            q=[s[0] for s in js],
+            dq=[s[1] for s in js],
+            tau=list(self._tau),
+            quat=quat,
+            gyro=gyro,
+            pos=pos,
+            vel=vel,
+            contact=tuple(contact),
+            omega_world=tuple(w_w),
+        )
+
+    def close(self) -> None:
+        try:
+            self.p.disconnect()
+        except pybullet.error:
+            pass

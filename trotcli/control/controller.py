@@ -1,0 +1,241 @@
+"""The low-level trot controller of Bhounsule & Yang (2023), section 3: state in, joint command out.
+
+Per tick (500 Hz): each leg's Cartesian foot reference (a quintic, planned once per phase from
+the latest command U) -> exact IK -> q_ref, and q̇_ref = J⁻¹ ẋ_ref; the feed-forward torque is
+the stance pair's static-equilibrium ground reaction (τ = -Jᵀ F) or the swing leg's gravity
+torque; the gains are the same PD on every joint. The receiver closes the PD.
+
+Two deliberate departures from the paper, both measured (README, "Controller"):
+- turning moves every foot by the rigid-body displacement of its hip, (v + ω × r)·t_s, instead
+  of adding ω·t_s to the rear legs only, which pivots the body about the front feet;
+- stance moves the foot at constant velocity and the swing lands with that velocity
+  (ground-speed matching), so the body is not asked to stop and restart at every step.
+Start-up: limp for t_limp, then a quintic from wherever the feet are to the standing pose over
+t_stand with the support force ramped in, then the trot starts with FR+RL in stance.
+"""
+
+from __future__ import annotations
+
+from trotcli.control.feedforward import G, leg_gravity, pair_forces
+from trotcli.control.gait import PAIRS, leg_phase, step_index
+from trotcli.control.kinematics import fk_jacobian, ik, jt_mul, solve3
+from trotcli.control.quintic import evaluate, quintic, smooth_step
+from trotcli.control.types import LIMP, STANCE, STAND, SWING, JointCommand, RobotState
+from trotcli.robot import Robot
+
+LIMPING, STANDING, TROTTING = "limp", "stand", "trot"
+
+
+class _Plan:
+    """One leg's foot trajectory for the current phase, in the hip frame."""
+
+    __slots__ = ("t0", "T", "cx", "cy", "cz", "cz2", "phase", "step", "end", "end_v")
+
+    def __init__(self, t0, T, cx, cy, cz, cz2, phase, step, end, end_v):
+        self.t0, self.T = t0, T
+        self.cx, self.cy, self.cz, self.cz2 = cx, cy, cz, cz2
+        self.phase, self.step = phase, step
+        self.end, self.end_v = end, end_v  # foot position and velocity at t0 + T
+
+    def at(self, t: float):
+        tau = t - self.t0
+        tau = 0.0 if tau < 0.0 else (self.T if tau > self.T else tau)
+        x, vx = evaluate(self.cx, tau)
+        y, vy = evaluate(self.cy, tau)
+        if self.cz2 is None:
+            z, vz = evaluate(self.cz, tau)
+        else:  # swing: up over the first half, down over the second
+            half = 0.5 * self.T
+            z, vz = evaluate(self.cz, tau) if tau < half else evaluate(self.cz2, tau - half)
+        return x, y, z, vx, vy, vz
+
+
+class Controller:
+    """The paper's controller for one robot. Call `tick` once per control period."""
+
+    def __init__(self, robot: Robot):
+        self.robot = robot
+        self.cfg = robot.controller
+        c = self.cfg
+        self.t_trot0 = c.t_limp + c.t_stand  # s, controller time at which trotting starts
+        lim = robot.limits
+        self._lim = (lim.vx, lim.vy, lim.omega)
+        # standing foot position of each leg in its hip frame: under the thigh joint
+        self.nominal = [(0.0, leg.d, -c.h0) for leg in robot.legs]
+        # nominal foot relative to the trunk origin (for the rigid-body turning term)
+        self._foot_xy = [(leg.hip[0], leg.hip[1] + leg.d) for leg in robot.legs]
+        self._com = robot.trunk_com
+        self._mg = robot.mass * G
+        self.reset()
+
+    def reset(self) -> None:
+        self.mode = LIMPING
+        self.plans: list[_Plan | None] = [None] * 4
+        self.u = (0.0, 0.0, 0.0)  # the saturated command in use
+        self._stance_tau = [(0.0, 0.0, 0.0)] * 4
+        self.foot_ref = [n for n in self.nominal]  # hip frame, m (for logs and tests)
+
+    # -- the command ----------------------------------------------------------------------
+    def saturate(self, u) -> tuple[float, float, float]:
+        """Clamp U = (vx, vy, ω) to the robot's command limits, axis by axis."""
+        out = []
+        for v, m in zip(u, self._lim, strict=True):
+            out.append(m if v > m else (-m if v < -m else float(v)))
+        return out[0], out[1], out[2]
+
+    def step_vector(self, leg: int, u) -> tuple[float, float]:
+        """Foot displacement over one stance (body frame, m) for command u: (v + ω × r)·t_s."""
+        vx, vy, w = u
+        x, y = self._foot_xy[leg]
+        t_s = self.cfg.t_s
+        return (vx - w * y) * t_s, (vy + w * x) * t_s
+
+    # -- one tick -------------------------------------------------------------------------
+    def tick(self, t: float, state: RobotState, u=(0.0, 0.0, 0.0)) -> JointCommand:
+        """Joint command at controller time t (s since start) for command u = (vx, vy, ω)."""
+        c = self.cfg
+        if t < c.t_limp:
+            self.mode = LIMPING
+            z = [0.0] * 12
+            return JointCommand(list(state.q), list(z), list(z), list(z), z, [LIMP] * 4)
+        if t < self.t_trot0:
+            return self._stand(t, state)
+        if self.mode != TROTTING:
+            self.mode = TROTTING
+        self.u = self.saturate(u)
+        return self._trot(t, state)
+
+    def _measured_feet(self, state: RobotState):
+        """Foot positions (hip frame) and Jacobians at the measured joint angles."""
+        q = state.q
+        out = []
+        for i, leg in enumerate(self.robot.legs):
+            k = 3 * i
+            out.append(fk_jacobian(q[k], q[k + 1], q[k + 2], leg.d, leg.l1, leg.l2))
+        return out
+
+    @staticmethod
+    def _up(quat):
+        """World 'up' expressed in the body frame (third row of R(quat))."""
+        w, x, y, z = quat
+        return 2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)
+
+    def _stand(self, t: float, state: RobotState) -> JointCommand:
+        c = self.cfg
+        t0 = c.t_limp
+        if self.mode != STANDING:
+            self.mode = STANDING
+            for i, (p, _) in enumerate(self._measured_feet(state)):
+                goal = self.nominal[i]
+                cs = [quintic(p[a], 0.0, 0.0, goal[a], 0.0, 0.0, c.t_stand) for a in range(3)]
+                self.plans[i] = _Plan(t0, c.t_stand, cs[0], cs[1], cs[2], None, STAND, -1,
+                                      goal, (0.0, 0.0, 0.0))  # fmt: skip
+        sigma = smooth_step((t - t0) / c.t_stand)
+        ux, uy, uz = self._up(state.quat)
+        f = 0.25 * self._mg * sigma
+        force = (ux * f, uy * f, uz * f)  # each foot carries a quarter of the weight
+        meas = self._measured_feet(state)
+        cmd = self._track(t, [STAND] * 4)
+        for i in range(4):
+            tx, ty, tz = jt_mul(meas[i][1], force)
+            k = 3 * i
+            cmd.tau[k], cmd.tau[k + 1], cmd.tau[k + 2] = -tx, -ty, -tz
+            self._stance_tau[i] = (-tx, -ty, -tz)  # the first swing lifts off from this
+        return cmd
+
+    def _trot(self, t: float, state: RobotState) -> JointCommand:
+        c = self.cfg
+        step = step_index(t - self.t_trot0, c.t_s)
+        t_step = self.t_trot0 + step * c.t_s
+        for i in range(4):
+            plan = self.plans[i]
+            if plan is None or plan.step != step:
+                self.plans[i] = self._plan(i, leg_phase(i, step), step, t_step, plan)
+        phases = [p.phase for p in self.plans]
+        cmd = self._track(t, phases)
+        meas = self._measured_feet(state)
+        ux, uy, uz = self._up(state.quat)
+        w = (ux * self._mg, uy * self._mg, uz * self._mg)
+        com = self._com
+        for a, b in PAIRS:
+            if phases[a] != STANCE:
+                continue
+            ra = self._rel_com(a, meas[a][0], com)
+            rb = self._rel_com(b, meas[b][0], com)
+            fa, fb = pair_forces(ra, rb, w)
+            for leg, f in ((a, fa), (b, fb)):
+                tx, ty, tz = jt_mul(meas[leg][1], f)
+                self._stance_tau[leg] = (-tx, -ty, -tz)
+        for i, leg in enumerate(self.robot.legs):
+            k = 3 * i
+            if phases[i] == STANCE or t - self.plans[i].t0 < c.liftoff_hold:
+                tau = self._stance_tau[i]
+            else:
+                tau = leg_gravity(leg, cmd.q[k], cmd.q[k + 1], cmd.q[k + 2])
+            cmd.tau[k], cmd.tau[k + 1], cmd.tau[k + 2] = tau
+        return cmd
+
+    def _rel_com(self, i: int, p, com):
+        hip = self.robot.legs[i].hip
+        return hip[0] + p[0] - com[0], hip[1] + p[1] - com[1], hip[2] + p[2] - com[2]
+
+    def _plan(self, i: int, phase: int, step: int, t0: float, prev: _Plan | None) -> _Plan:
+        """Plan leg i's next phase from where its reference is, with the latest command."""
+        c = self.cfg
+        T = c.t_s
+        if prev is None:
+            p0, v0 = self.nominal[i], (0.0, 0.0, 0.0)
+        else:
+            p0, v0 = prev.end, prev.end_v
+        lx, ly = self.step_vector(i, self.u)
+        vx, vy = -lx / T, -ly / T  # a stance foot moves backward under a forward body
+        z0 = -c.h0
+        if phase == STANCE:
+            ex, ey = self._rolling_stance_end(i, p0, lx, ly, z0)
+            vx, vy = (ex - p0[0]) / T, (ey - p0[1]) / T
+            end = (ex, ey, z0)
+            cx = quintic(p0[0], vx, 0.0, end[0], vx, 0.0, T)
+            cy = quintic(p0[1], vy, 0.0, end[1], vy, 0.0, T)
+            cz = quintic(p0[2], 0.0, 0.0, z0, 0.0, 0.0, T)
+            return _Plan(t0, T, cx, cy, cz, None, STANCE, step, end, (vx, vy, 0.0))
+        nx, ny, _ = self.nominal[i]
+        end = (nx + 0.5 * lx, ny + 0.5 * ly, z0)  # touch down half a step ahead
+        cx = quintic(p0[0], v0[0], 0.0, end[0], vx, 0.0, T)
+        cy = quintic(p0[1], v0[1], 0.0, end[1], vy, 0.0, T)
+        top = z0 + c.h_cl
+        cz = quintic(p0[2], 0.0, 0.0, top, 0.0, 0.0, 0.5 * T)
+        cz2 = quintic(top, 0.0, 0.0, z0, 0.0, 0.0, 0.5 * T)
+        return _Plan(t0, T, cx, cy, cz, cz2, SWING, step, end, (vx, vy, 0.0))
+
+    def _rolling_stance_end(self, i: int, p0, lx: float, ly: float, z0: float):
+        """Where a stance foot's centre must end (hip frame) for the body to move (lx, ly).
+
+        The foot is a sphere of radius r that rolls as the calf turns: its centre advances
+        r·Δφ over the ground (Δφ the calf's rotation about y; about x, the hip's roll), on top of
+        the stroke in the body frame. Ignoring it overshoots every command by ~5 %.
+        """
+        leg = self.robot.legs[i]
+        r = self.robot.foot_radius
+        a0, b0, c0 = ik(p0[0], p0[1], p0[2], leg.d, leg.l1, leg.l2)
+        ex, ey = p0[0] - lx, p0[1] - ly
+        for _ in range(3):  # fixed point: Δφ depends on the end pose; converges in 2-3 steps
+            a1, b1, c1 = ik(ex, ey, z0, leg.d, leg.l1, leg.l2)
+            roll_x = r * ((b1 + c1) - (b0 + c0))
+            roll_y = -r * (a1 - a0)
+            ex, ey = p0[0] - lx + roll_x, p0[1] - ly + roll_y
+        return ex, ey
+
+    def _track(self, t: float, phases: list[int]) -> JointCommand:
+        """Evaluate every leg's plan and turn it into q_ref, q̇_ref and the PD gains."""
+        c = self.cfg
+        q, dq = [0.0] * 12, [0.0] * 12
+        for i, leg in enumerate(self.robot.legs):
+            x, y, z, vx, vy, vz = self.plans[i].at(t)
+            self.foot_ref[i] = (x, y, z)
+            q0, q1, q2 = ik(x, y, z, leg.d, leg.l1, leg.l2)
+            _, j = fk_jacobian(q0, q1, q2, leg.d, leg.l1, leg.l2)
+            k = 3 * i
+            q[k], q[k + 1], q[k + 2] = q0, q1, q2
+            dq[k], dq[k + 1], dq[k + 2] = solve3(j, (vx, vy, vz))
+        kp, kd = [c.kp] * 12, [c.kd] * 12
+        return JointCommand(q, dq, kp, kd, [0.0] * 12, phases)

@@ -1,0 +1,288 @@
+"""Robot description: every number the controller and the backends use, from `robots/*.yaml`.
+
+All values are SI (m, kg, s, rad, N·m). The description is read once and then shared,
+read-only, by the controller, the safety layer and the backends.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+
+from trotcli.yamlfile import InputError, Section, read_yaml
+
+LEG_NAMES = ("FR", "FL", "RR", "RL")
+JOINT_NAMES = ("hip", "thigh", "calf")
+REPO_ROBOTS = Path(__file__).resolve().parents[1] / "robots"
+
+
+@dataclass(frozen=True)
+class Link:
+    mass: float  # kg
+    com: tuple[float, float, float]  # m, in the link's own frame
+
+
+@dataclass(frozen=True)
+class Leg:
+    """One leg. The hip frame is the trunk frame translated to the hip (roll) axis."""
+
+    name: str
+    index: int
+    side: float  # +1 left, -1 right
+    hip: tuple[float, float, float]  # m, hip axis from the trunk origin
+    d: float  # m, signed lateral offset hip axis -> thigh joint (side * hip_offset)
+    l1: float  # m, thigh
+    l2: float  # m, calf (knee to foot centre)
+    links: tuple[Link, Link, Link, Link]  # hip, thigh, calf, foot
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    rate: float  # Hz
+    t_s: float  # s, stance time = swing time
+    h0: float  # m
+    h_cl: float  # m
+    kp: float  # N·m/rad
+    kd: float  # N·m·s/rad
+    t_limp: float  # s
+    t_stand: float  # s
+    liftoff_hold: float  # s
+
+    @property
+    def dt(self) -> float:
+        return 1.0 / self.rate
+
+
+@dataclass(frozen=True)
+class CommandLimits:
+    vx: float  # m/s
+    vy: float  # m/s
+    omega: float  # rad/s
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    physics_rate: float  # Hz
+    friction: float
+    start_height: float  # m
+    start_q: tuple[float, float, float]  # rad
+    start_noise: float  # rad
+
+
+@dataclass(frozen=True)
+class Robot:
+    name: str
+    source: str
+    urdf: str
+    legs: tuple[Leg, Leg, Leg, Leg]
+    foot_radius: float
+    trunk_com: tuple[float, float, float]
+    mass: float
+    q_min: tuple[float, ...]  # 12, rad
+    q_max: tuple[float, ...]
+    torque_limit: float
+    velocity_limit: float
+    kp_max: float
+    kd_max: float
+    controller: ControllerConfig
+    limits: CommandLimits
+    fall_height: float
+    fall_tilt: float
+    sim: SimConfig
+
+
+def find_robot(name: str, near: Path | None = None) -> Path:
+    """Resolve a robot name (``a1``) or path to a file.
+
+    Looks at the path as given (relative to ``near``, then the working directory), then at
+    ``robots/NAME.yaml`` next to the mission's folder, in the working directory and in this
+    repository.
+    """
+    candidates = []
+    p = Path(name)
+    if p.suffix in (".yaml", ".yml"):
+        if near is not None:
+            candidates.append(near / p)
+        candidates.append(p)
+    else:
+        if near is not None:
+            candidates += [
+                near / "robots" / f"{name}.yaml",
+                near.parent / "robots" / f"{name}.yaml",
+            ]
+        candidates += [Path("robots") / f"{name}.yaml", REPO_ROBOTS / f"{name}.yaml"]
+    for c in candidates:
+        if c.is_file():
+            return c
+    raise FileNotFoundError(name)
+
+
+def parse_controller(sec: Section, base: ControllerConfig | None) -> ControllerConfig:
+    """Controller values from a mapping; with ``base``, every key is optional (an override)."""
+
+    def get(key: str, **kw) -> float:
+        default = getattr(base, key) if base is not None else ...
+        return sec.number(key, default, **kw)
+
+    cfg = ControllerConfig(
+        rate=get("rate", lo=50.0, hi=2000.0, unit="Hz"),
+        t_s=get("t_s", lo=0.05, hi=1.0, unit="s"),
+        h0=get("h0", lo=0.15, hi=0.38, unit="m"),
+        h_cl=get("h_cl", lo=0.0, hi=0.15, unit="m"),
+        kp=get("kp", lo=0.0, unit="N·m/rad"),
+        kd=get("kd", lo=0.0, unit="N·m·s/rad"),
+        t_limp=get("t_limp", lo=0.0, unit="s"),
+        t_stand=get("t_stand", lo=0.2, unit="s"),
+        liftoff_hold=get("liftoff_hold", lo=0.0, unit="s"),
+    )
+    sec.done()
+    if cfg.h_cl >= cfg.h0:
+        raise sec.error("h_cl", f"must be below h0 ({cfg.h0:g} m)")
+    return cfg
+
+
+def load_robot(path: str | Path) -> Robot:
+    """Read and validate a robot description. Raises InputError naming file, line and field."""
+    data, _ = read_yaml(path)
+    top = Section(data, path)
+    name = top.string("name")
+    urdf = top.string("urdf")
+    legs_order = top.raw("legs")
+    if list(legs_order) != list(LEG_NAMES):
+        raise top.error("legs", f"must be {list(LEG_NAMES)} (Unitree's order), got {legs_order}")
+
+    geo = top.section("geometry")
+    hips = geo.section("hip")
+    hip_offset = geo.number("hip_offset", positive=True, unit="m")
+    l1 = geo.number("thigh_length", positive=True, unit="m")
+    l2 = geo.number("calf_length", positive=True, unit="m")
+    foot_radius = geo.number("foot_radius", lo=0.0, unit="m")
+    trunk_com = geo.vector("trunk_com", 3, unit="m")
+
+    mass_sec = top.section("mass")
+    total = mass_sec.number("total", positive=True, unit="kg")
+    links_sec = mass_sec.section("links")
+
+    legs = []
+    for i, leg_name in enumerate(LEG_NAMES):
+        hip = hips.vector(leg_name, 3, unit="m")
+        side = 1.0 if leg_name[1] == "L" else -1.0
+        if (hip[1] > 0) != (side > 0):
+            raise hips.error(leg_name, "a left leg's hip must have y > 0, a right leg's y < 0")
+        ls = links_sec.section(leg_name)
+        links = []
+        for link_name in ("hip", "thigh", "calf", "foot"):
+            v = ls.raw(link_name)
+            ok = (
+                isinstance(v, list)
+                and len(v) == 2
+                and isinstance(v[0], int | float)
+                and isinstance(v[1], list)
+                and len(v[1]) == 3
+            )
+            if not ok:
+                raise ls.error(link_name, "must be [mass, [x, y, z]] (kg, m)")
+            links.append(Link(float(v[0]), tuple(float(c) for c in v[1])))
+        ls.done()
+        legs.append(Leg(leg_name, i, side, hip, side * hip_offset, l1, l2, tuple(links)))
+    hips.done()
+    links_sec.done()
+    mass_sec.done()
+    geo.done()
+
+    joints = top.section("joints")
+    lim = joints.section("limits")
+    q_min, q_max = [], []
+    per_joint = {}
+    for jn in JOINT_NAMES:
+        lo, hi = lim.vector(jn, 2, unit="rad")
+        if lo >= hi:
+            raise lim.error(jn, f"lower limit {lo:g} must be below upper {hi:g}")
+        per_joint[jn] = (lo, hi)
+    lim.done()
+    for _ in LEG_NAMES:
+        for jn in JOINT_NAMES:
+            q_min.append(per_joint[jn][0])
+            q_max.append(per_joint[jn][1])
+    torque_limit = joints.number("torque_limit", positive=True, unit="N·m")
+    velocity_limit = joints.number("velocity_limit", positive=True, unit="rad/s")
+    kp_max = joints.number("kp_max", positive=True, unit="N·m/rad")
+    kd_max = joints.number("kd_max", positive=True, unit="N·m·s/rad")
+    joints.done()
+
+    controller = parse_controller(top.section("controller"), None)
+    cl = top.section("command_limits")
+    limits = CommandLimits(
+        vx=cl.number("vx", positive=True, unit="m/s"),
+        vy=cl.number("vy", positive=True, unit="m/s"),
+        omega=cl.number("omega", positive=True, unit="rad/s"),
+    )
+    cl.done()
+    fall = top.section("fall")
+    fall_height = fall.number("min_height", lo=0.0, unit="m")
+    fall_tilt = fall.number("max_tilt", positive=True, unit="rad")
+    fall.done()
+    sim = parse_sim(top.section("sim"), None)
+    top.done()
+    return Robot(
+        name=name,
+        source=str(path),
+        urdf=urdf,
+        legs=tuple(legs),
+        foot_radius=foot_radius,
+        trunk_com=trunk_com,
+        mass=total,
+        q_min=tuple(q_min),
+        q_max=tuple(q_max),
+        torque_limit=torque_limit,
+        velocity_limit=velocity_limit,
+        kp_max=kp_max,
+        kd_max=kd_max,
+        controller=controller,
+        limits=limits,
+        fall_height=fall_height,
+        fall_tilt=fall_tilt,
+        sim=sim,
+    )
+
+
+def parse_sim(sec: Section, base: SimConfig | None) -> SimConfig:
+    def get(key: str, **kw) -> float:
+        return sec.number(key, getattr(base, key) if base is not None else ..., **kw)
+
+    cfg = SimConfig(
+        physics_rate=get("physics_rate", lo=100.0, hi=10000.0, unit="Hz"),
+        friction=get("friction", positive=True, hi=5.0),
+        start_height=get("start_height", positive=True, unit="m"),
+        start_q=sec.vector("start_q", 3, base.start_q if base else ..., unit="rad"),
+        start_noise=get("start_noise", lo=0.0, hi=0.2, unit="rad"),
+    )
+    sec.done()
+    return cfg
+
+
+def with_overrides(robot: Robot, controller: Section | None, sim: Section | None) -> Robot:
+    """The robot with a mission's `controller:` and `sim:` overrides applied and validated."""
+    out = robot
+    if controller is not None:
+        out = dataclasses.replace(out, controller=parse_controller(controller, out.controller))
+    if sim is not None:
+        out = dataclasses.replace(out, sim=parse_sim(sim, out.sim))
+    ratio = out.sim.physics_rate / out.controller.rate
+    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+        where = sim if sim is not None and sim.has("physics_rate") else controller
+        if where is None:
+            raise InputError(robot.source, None, "sim.physics_rate", "must be a multiple of rate")
+        key = "physics_rate" if where is sim else "rate"
+        raise where.error(key, "the physics rate must be a whole multiple of the control rate")
+    return out
+
+
+def resolve_robot(name: str, near: Path | None, field_err: InputError) -> Robot:
+    """Find and load a robot by name; ``field_err`` is raised if it cannot be found."""
+    try:
+        path = find_robot(name, near)
+    except FileNotFoundError:
+        raise field_err from None
+    return load_robot(path)
