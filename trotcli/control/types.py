@@ -30,6 +30,7 @@ class RobotState:
     vel: tuple[float, float, float]  # m/s, trunk origin velocity in the world
     contact: tuple[bool, bool, bool, bool] = (False, False, False, False)
     omega_world: tuple[float, float, float] = (0.0, 0.0, 0.0)  # rad/s, world frame
+    buttons: int = 0  # wireless-remote button bitfield (hardware; 0 in simulation)
 
 
 @dataclass(slots=True)
