@@ -8,16 +8,43 @@ Fixed time step and no wall clock inside the loop: a mission and a seed give one
 
 from __future__ import annotations
 
+import contextlib
+import os
 import random
+import sys
 import time
 from math import sqrt
 
-import pybullet
-import pybullet_data
-from pybullet_utils.bullet_client import BulletClient
 
-from trotcli.control.types import JointCommand, RobotState
-from trotcli.robot import JOINT_NAMES, LEG_NAMES, Robot
+@contextlib.contextmanager
+def _quiet_native_output():
+    """Silence C-level stdout/stderr (PyBullet's banners) for the duration of the block."""
+    saved = []
+    sys.stdout.flush()
+    sys.stderr.flush()
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        for fd in (1, 2):
+            saved.append((fd, os.dup(fd)))
+            os.dup2(devnull, fd)
+        os.close(devnull)
+    except OSError:
+        pass
+    try:
+        yield
+    finally:
+        for fd, copy in saved:
+            os.dup2(copy, fd)
+            os.close(copy)
+
+
+with _quiet_native_output():  # the module prints its build time when imported
+    import pybullet
+import pybullet_data  # noqa: E402
+from pybullet_utils.bullet_client import BulletClient  # noqa: E402
+
+from trotcli.control.types import JointCommand, RobotState  # noqa: E402
+from trotcli.robot import JOINT_NAMES, LEG_NAMES, Robot  # noqa: E402
 
 _URDF_JOINT = {"hip": "hip_joint", "thigh": "upper_joint", "calf": "lower_joint"}
 
@@ -50,7 +77,8 @@ class PyBulletBackend:
         sim = robot.sim
         self.dt = 1.0 / sim.physics_rate
         self.substeps = round(sim.physics_rate / robot.controller.rate)
-        self.p = BulletClient(connection_mode=pybullet.GUI if gui else pybullet.DIRECT)
+        with _quiet_native_output():  # PyBullet prints its build banner on connect
+            self.p = BulletClient(connection_mode=pybullet.GUI if gui else pybullet.DIRECT)
         p = self.p
         p.setAdditionalSearchPath(pybullet_data.getDataPath())
         if gui:
@@ -161,7 +189,5 @@ class PyBulletBackend:
         )
 
     def close(self) -> None:
-        try:
+        with contextlib.suppress(pybullet.error):
             self.p.disconnect()
-        except pybullet.error:
-            pass

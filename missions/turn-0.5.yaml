@@ -1,0 +1,9 @@
+name: turn-0.5
+description: Turn on the spot at 0.5 rad/s, counter-clockwise then clockwise.
+kind: velocity
+robot: a1
+segments:
+  - {name: settle, duration: 1}
+  - {name: ccw, duration: 6, omega: 0.5, ramp: 1}
+  - {name: cw, duration: 6, omega: -0.5, ramp: 2}
+  - {name: stop, duration: 2, ramp: 1}

@@ -1,0 +1,1 @@
+"""Analysis: pure metrics on arrays (no I/O), then tables and files built on them."""

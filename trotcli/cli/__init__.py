@@ -1,0 +1,21 @@
+"""The `trot` command: a click group with one thin module per verb."""
+
+from __future__ import annotations
+
+import click
+
+from trotcli import __version__
+from trotcli.cli.common import TrotGroup
+from trotcli.cli.run import run_cmd
+
+
+@click.group(cls=TrotGroup, context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, "--version", "-V", prog_name="trot")
+def main() -> None:
+    """trot: run missions on a quadruped robot (simulated or real Unitree A1).
+
+    The controller is Bhounsule & Yang's omnidirectional trot (Robotics, 2023).
+    """
+
+
+main.add_command(run_cmd)

@@ -1,0 +1,25 @@
+"""Small rigid-body helpers on plain floats (quaternions are w, x, y, z)."""
+
+from __future__ import annotations
+
+from math import asin, atan2, pi
+
+
+def rpy(quat) -> tuple[float, float, float]:
+    """Roll, pitch, yaw (rad, ZYX convention) of a unit quaternion."""
+    w, x, y, z = quat
+    roll = atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    s = 2.0 * (w * y - z * x)
+    pitch = asin(1.0 if s > 1.0 else (-1.0 if s < -1.0 else s))
+    yaw = atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return roll, pitch, yaw
+
+
+def yaw_of(quat) -> float:
+    w, x, y, z = quat
+    return atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def wrap(a: float) -> float:
+    """Angle wrapped to [-pi, pi)."""
+    return (a + pi) % (2.0 * pi) - pi
