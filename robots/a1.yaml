@@ -20,14 +20,14 @@ geometry:
 
 mass:
   total: 12.458                  # kg, whole robot (the stance feed-forward's point mass)
-  # Leg links: [mass kg, centre of mass in the link frame (m)]. hip rotates with q0 about the
-  # hip axis, thigh with q1 about the thigh joint, calf with q2 about the knee, foot is fixed
-  # at the calf's end.
+  # Leg links: [mass kg, centre of mass in the link frame (m)]. hip (and the URDF's tiny
+  # upper_shoulder, fixed to it) rotate with q0 about the hip axis, thigh with q1 about the
+  # thigh joint, calf with q2 about the knee; the foot is fixed at the calf's end.
   links:
-    FR: {hip: [0.696, [-0.003311, -0.000635, 0.000031]], thigh: [1.013, [-0.003237, 0.022327, -0.027326]], calf: [0.166, [0.006435, 0.0, -0.107388]], foot: [0.06, [0.0, 0.0, 0.0]]}
-    FL: {hip: [0.696, [-0.003311, 0.000635, 0.000031]], thigh: [1.013, [-0.003237, -0.022327, -0.027326]], calf: [0.166, [0.006435, 0.0, -0.107388]], foot: [0.06, [0.0, 0.0, 0.0]]}
-    RR: {hip: [0.696, [0.003311, -0.000635, 0.000031]], thigh: [1.013, [-0.003237, 0.022327, -0.027326]], calf: [0.166, [0.006435, 0.0, -0.107388]], foot: [0.06, [0.0, 0.0, 0.0]]}
-    RL: {hip: [0.696, [0.003311, 0.000635, 0.000031]], thigh: [1.013, [-0.003237, -0.022327, -0.027326]], calf: [0.166, [0.006435, 0.0, -0.107388]], foot: [0.06, [0.0, 0.0, 0.0]]}
+    FR: {shoulder: [0.001, [0.0, -0.081, 0.0]], hip: [0.696, [-0.003311, -0.000635, 0.000031]], thigh: [1.013, [-0.003237, 0.022327, -0.027326]], calf: [0.166, [0.006435, 0.0, -0.107388]], foot: [0.06, [0.0, 0.0, 0.0]]}
+    FL: {shoulder: [0.001, [0.0, 0.081, 0.0]], hip: [0.696, [-0.003311, 0.000635, 0.000031]], thigh: [1.013, [-0.003237, -0.022327, -0.027326]], calf: [0.166, [0.006435, 0.0, -0.107388]], foot: [0.06, [0.0, 0.0, 0.0]]}
+    RR: {shoulder: [0.001, [0.0, -0.081, 0.0]], hip: [0.696, [0.003311, -0.000635, 0.000031]], thigh: [1.013, [-0.003237, 0.022327, -0.027326]], calf: [0.166, [0.006435, 0.0, -0.107388]], foot: [0.06, [0.0, 0.0, 0.0]]}
+    RL: {shoulder: [0.001, [0.0, 0.081, 0.0]], hip: [0.696, [0.003311, 0.000635, 0.000031]], thigh: [1.013, [-0.003237, -0.022327, -0.027326]], calf: [0.166, [0.006435, 0.0, -0.107388]], foot: [0.06, [0.0, 0.0, 0.0]]}
 
 joints:
   limits:                        # rad, same for every leg (Unitree SDK = URDF)

@@ -34,7 +34,7 @@ class Leg:
     d: float  # m, signed lateral offset hip axis -> thigh joint (side * hip_offset)
     l1: float  # m, thigh
     l2: float  # m, calf (knee to foot centre)
-    links: tuple[Link, Link, Link, Link]  # hip, thigh, calf, foot
+    links: tuple[Link, Link, Link, Link, Link]  # hip, thigh, calf, foot, shoulder
 
 
 @dataclass(frozen=True)
@@ -172,7 +172,7 @@ def load_robot(path: str | Path) -> Robot:
             raise hips.error(leg_name, "a left leg's hip must have y > 0, a right leg's y < 0")
         ls = links_sec.section(leg_name)
         links = []
-        for link_name in ("hip", "thigh", "calf", "foot"):
+        for link_name in ("hip", "thigh", "calf", "foot", "shoulder"):
             v = ls.raw(link_name)
             ok = (
                 isinstance(v, list)

@@ -6,6 +6,7 @@ Every error a user can cause with a file is an `InputError` that prints as one l
 
 from __future__ import annotations
 
+import difflib
 import math
 from collections.abc import Iterable
 from pathlib import Path
@@ -138,6 +139,11 @@ class Section:
         if key in self.data:
             return self.data[key]
         if required or default is ...:
+            # a required key that is missing is most often a typo of a key that is present
+            spare = [k for k in self.data if k not in self._seen]
+            close = difflib.get_close_matches(key, spare, n=1)
+            if close:
+                raise self.error(close[0], f"unknown field (did you mean '{key}'?)")
             raise InputError(self.path, self.line or None, self.field(key), "is required")
         return default
 
@@ -235,5 +241,8 @@ class Section:
         """Reject keys nobody asked for: a typo must not be silently ignored."""
         for key in self.data:
             if key not in self._seen:
+                close = difflib.get_close_matches(key, sorted(self._seen), n=1)
+                if close:
+                    raise self.error(key, f"unknown field (did you mean '{close[0]}'?)")
                 known = ", ".join(sorted(self._seen)) or "none"
                 raise self.error(key, f"unknown field (known here: {known})")

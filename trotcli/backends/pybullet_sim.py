@@ -104,6 +104,7 @@ class PyBulletBackend:
             self.body, all_j, pybullet.VELOCITY_CONTROL, forces=[0] * len(all_j)
         )
         self._com = p.getDynamicsInfo(self.body, -1)[3]  # trunk CoM from the trunk origin
+        self._cid = p._client
         self.t = 0.0
         self._tau = [0.0] * 12
         self._wall0 = None
@@ -129,20 +130,24 @@ class PyBulletBackend:
 
     def step(self, cmd: JointCommand) -> RobotState:
         """Hold `cmd` for one control period, closing the motor PD at every physics step."""
-        p, body, joints = self.p, self.body, self.joints
+        body, joints, cid = self.body, self.joints, self._cid
         lim = self.robot.torque_limit
         qr, dqr, kp, kd, ff = cmd.q, cmd.dq, cmd.kp, cmd.kd, cmd.tau
         js = self._js
         tau = self._tau
         torque = pybullet.TORQUE_CONTROL
+        # direct module calls: BulletClient's per-call wrapper costs ~2 µs each, 6 per tick
+        set_torques = pybullet.setJointMotorControlArray
+        step = pybullet.stepSimulation
+        read = pybullet.getJointStates
         for _ in range(self.substeps):
             for i in range(12):
                 s = js[i]
                 t = ff[i] + kp[i] * (qr[i] - s[0]) + kd[i] * (dqr[i] - s[1])
                 tau[i] = lim if t > lim else (-lim if t < -lim else t)
-            p.setJointMotorControlArray(body, joints, torque, forces=tau)
-            p.stepSimulation()
-            js = p.getJointStates(body, joints)
+            set_torques(body, joints, torque, forces=tau, physicsClientId=cid)
+            step(physicsClientId=cid)
+            js = read(body, joints, physicsClientId=cid)
         self._js = js
         self.t += self.substeps * self.dt
         if self.realtime:
@@ -152,9 +157,9 @@ class PyBulletBackend:
         return self.state()
 
     def state(self) -> RobotState:
-        p, body = self.p, self.body
-        pos_c, orn = p.getBasePositionAndOrientation(body)
-        v_c, w_w = p.getBaseVelocity(body)
+        body, cid = self.body, self._cid
+        pos_c, orn = pybullet.getBasePositionAndOrientation(body, physicsClientId=cid)
+        v_c, w_w = pybullet.getBaseVelocity(body, physicsClientId=cid)
         quat = (orn[3], orn[0], orn[1], orn[2])
         # PyBullet's base frame is the trunk's centre of mass: move to the trunk origin
         off = quat_rotate(quat, self._com)
@@ -168,7 +173,7 @@ class PyBulletBackend:
         inv = (quat[0], -quat[1], -quat[2], -quat[3])
         gyro = quat_rotate(inv, w_w)
         contact = [False] * 4
-        for c in p.getContactPoints(bodyA=body, bodyB=self.plane):
+        for c in pybullet.getContactPoints(bodyA=body, bodyB=self.plane, physicsClientId=cid):
             leg = self._toe_leg.get(c[3])
             if leg is not None:
                 contact[leg] = True

@@ -15,7 +15,7 @@ def leg_gravity(leg: Leg, q0: float, q1: float, q2: float, g: float = G):
     This is the torque the leg's motors must apply to hold it still in the air:
     G_j = sum_k m_k g d(z_k)/d(q_j), z_k the height of link k's centre of mass.
     """
-    (hm, hc), (tm, tc), (cm, cc), (fm, fc) = ((lk.mass, lk.com) for lk in leg.links)
+    (hm, hc), (tm, tc), (cm, cc), (fm, fc), (sm, sc) = ((lk.mass, lk.com) for lk in leg.links)
     d, l1, l2 = leg.d, leg.l1, leg.l2
     s0, c0 = sin(q0), cos(q0)
     s1, c1 = sin(q1), cos(q1)
@@ -23,7 +23,8 @@ def leg_gravity(leg: Leg, q0: float, q1: float, q2: float, g: float = G):
     sb, cb = sin(b), cos(b)
     # Each link's centre of mass in the frame rotated by q0 only: (uy, uz) and d(uz)/dq1,2.
     # R_y(a) c has z = -c_x sin a + c_z cos a; its derivative is -c_x cos a - c_z sin a.
-    uy_h, uz_h = hc[1], hc[2]
+    # the hip link and the shoulder fixed to it, as one body turning with q0
+    hy, hz = hm * hc[1] + sm * sc[1], hm * hc[2] + sm * sc[2]
     uy_t = d + tc[1]
     uz_t = -tc[0] * s1 + tc[2] * c1
     duz_t1 = -tc[0] * c1 - tc[2] * s1
@@ -36,8 +37,8 @@ def leg_gravity(leg: Leg, q0: float, q1: float, q2: float, g: float = G):
     uy_f = d + fc[1]
     uz_f = kz + (-fc[0] * sb + fz_ * cb)
     dfb = -fc[0] * cb - fz_ * sb
-    sum_uy = hm * uy_h + tm * uy_t + cm * uy_c + fm * uy_f
-    sum_uz = hm * uz_h + tm * uz_t + cm * uz_c + fm * uz_f
+    sum_uy = hy + tm * uy_t + cm * uy_c + fm * uy_f
+    sum_uz = hz + tm * uz_t + cm * uz_c + fm * uz_f
     t0 = g * (c0 * sum_uy - s0 * sum_uz)
     t1 = g * c0 * (tm * duz_t1 + cm * (dkz1 + dcb) + fm * (dkz1 + dfb))
     t2 = g * c0 * (cm * dcb + fm * dfb)

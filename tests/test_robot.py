@@ -1,0 +1,104 @@
+"""robots/a1.yaml against pybullet_data's a1.urdf, and the robot file's errors."""
+
+import xml.etree.ElementTree as ET
+
+import pytest
+
+from trotcli.robot import LEG_NAMES, load_robot
+from trotcli.yamlfile import InputError
+
+
+def _vec(s):
+    return [float(x) for x in s.split()]
+
+
+@pytest.fixture(scope="module")
+def urdf(urdf_path):
+    root = ET.parse(urdf_path).getroot()
+    joints = {j.get("name"): j for j in root.findall("joint")}
+    links = {link.get("name"): link for link in root.findall("link")}
+    return joints, links
+
+
+def test_geometry_matches_the_urdf(robot, urdf):
+    joints, links = urdf
+    for leg, name in zip(robot.legs, LEG_NAMES, strict=True):
+        assert _vec(joints[f"{name}_hip_joint"].find("origin").get("xyz")) == pytest.approx(leg.hip)
+        thigh = _vec(joints[f"{name}_upper_joint"].find("origin").get("xyz"))
+        assert thigh == pytest.approx([0.0, leg.d, 0.0])
+        knee = _vec(joints[f"{name}_lower_joint"].find("origin").get("xyz"))
+        assert knee == pytest.approx([0.0, 0.0, -leg.l1])
+        toe = _vec(joints[f"{name}_toe_fixed"].find("origin").get("xyz"))
+        assert toe == pytest.approx([0.0, 0.0, -leg.l2])
+        sphere = links[f"{name}_toe"].find("collision/geometry/sphere")
+        assert float(sphere.get("radius")) == pytest.approx(robot.foot_radius)
+        urdf_links = {
+            "hip": f"{name}_hip",
+            "thigh": f"{name}_upper",
+            "calf": f"{name}_lower",
+            "foot": f"{name}_toe",
+            "shoulder": f"{name}_upper_shoulder",
+        }
+        for link, key in zip(leg.links, ("hip", "thigh", "calf", "foot", "shoulder"), strict=True):
+            inertial = links[urdf_links[key]].find("inertial")
+            assert float(inertial.find("mass").get("value")) == pytest.approx(link.mass)
+            origin = inertial.find("origin")  # absent means the link frame
+            com = _vec(origin.get("xyz")) if origin is not None else [0.0, 0.0, 0.0]
+            if key == "shoulder":  # given in the hip frame: add its fixed joint's origin
+                fixed = _vec(joints[f"{name}_hip_fixed"].find("origin").get("xyz"))
+                com = [a + b for a, b in zip(com, fixed, strict=True)]
+            assert com == pytest.approx(link.com, abs=1e-12)
+    trunk = links["trunk"].find("inertial")
+    assert _vec(trunk.find("origin").get("xyz")) == pytest.approx(robot.trunk_com)
+    total = sum(
+        float(link.find("inertial/mass").get("value"))
+        for link in links.values()
+        if link.find("inertial") is not None
+    )
+    assert total == pytest.approx(robot.mass, abs=1e-6)
+
+
+def test_joint_limits_match_the_urdf(robot, urdf):
+    joints, _ = urdf
+    names = {"hip": "hip_joint", "thigh": "upper_joint", "calf": "lower_joint"}
+    for i, leg in enumerate(LEG_NAMES):
+        for j, jn in enumerate(("hip", "thigh", "calf")):
+            lim = joints[f"{leg}_{names[jn]}"].find("limit")
+            assert float(lim.get("lower")) == pytest.approx(robot.q_min[3 * i + j])
+            assert float(lim.get("upper")) == pytest.approx(robot.q_max[3 * i + j])
+
+
+def test_robot_values_the_controller_relies_on(robot):
+    assert robot.torque_limit == 33.5
+    assert (robot.limits.vx, robot.limits.vy, robot.limits.omega) == (1.0, 0.3, 1.0)
+    assert robot.controller.rate == 500.0 and robot.sim.physics_rate == 1000.0
+
+
+def _write_bad(tmp_path, src, old, new):
+    text = src.read_text().replace(old, new, 1)
+    assert text != src.read_text()
+    p = tmp_path / "bad.yaml"
+    p.write_text(text)
+    return p
+
+
+@pytest.mark.parametrize(
+    "old,new,field,needle",
+    [
+        ("  thigh_length: 0.2 ", "  thigh_length: -0.2 ", "geometry.thigh_length", "> 0"),
+        ("  kp: 50.0 ", "  kp: fifty ", "controller.kp", "must be a number"),
+        ("  t_s: 0.2 ", "  t_ss: 0.2 ", "controller.t_ss", "unknown field"),
+        ("  torque_limit: 33.5 ", "  torque_limit: 0 ", "joints.torque_limit", "> 0"),
+    ],
+)
+def test_bad_robot_files_name_the_line_and_field(tmp_path, robot, old, new, field, needle):
+    from pathlib import Path
+
+    src = Path(robot.source)
+    bad = _write_bad(tmp_path, src, old, new)
+    line = next(i for i, text in enumerate(bad.read_text().splitlines(), 1) if new.strip() in text)
+    with pytest.raises(InputError) as exc:
+        load_robot(bad)
+    msg = str(exc.value)
+    assert msg.startswith(f"{bad}:{line}: {field}: ")
+    assert needle in msg

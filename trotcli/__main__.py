@@ -1,0 +1,3 @@
+from trotcli.cli import main
+
+main()
