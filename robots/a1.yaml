@@ -48,12 +48,14 @@ controller:
   kd: 5.0                        # N·m·s/rad (the paper's 10 chatters without rotor armature)
   t_limp: 1.0                    # s, zero torque at start-up
   t_stand: 2.0                   # s, quintic from the current feet to the standing pose
+  t_hold: 0.5                    # s, stand still before the first step (the trunk settles)
   liftoff_hold: 0.005            # s, a swing leg keeps its stance feed-forward this long
 
 command_limits:                  # the controller saturates U = (vx, vy, omega) to these
   vx: 1.0                        # m/s
   vy: 0.3                        # m/s
   omega: 1.0                     # rad/s
+  accel: 0.5                     # m/s^2, for path planning (a step 0 -> 1 m/s falls; 0.5 m/s^2 ramps don't)
 
 fall:                            # a run fails (exit 1) once trotting if either is crossed
   min_height: 0.15               # m, trunk origin above the ground
@@ -62,6 +64,6 @@ fall:                            # a run fails (exit 1) once trotting if either 
 sim:
   physics_rate: 1000.0           # Hz, PyBullet step and motor PD evaluation
   friction: 0.8                  # foot-ground friction coefficient
-  start_height: 0.12             # m, trunk origin at spawn, legs folded (the A1 lying down)
-  start_q: [0.0, 1.15, -2.65]    # rad, hip/thigh/calf of every leg at spawn
+  start_height: 0.118            # m, trunk origin at spawn, legs folded (the A1 lying down)
+  start_q: [0.0, 1.325, -2.65]   # rad, hip/thigh/calf of every leg at spawn
   start_noise: 0.02              # rad, uniform joint-angle jitter at spawn, drawn from --seed

@@ -47,6 +47,7 @@ class ControllerConfig:
     kd: float  # N·m·s/rad
     t_limp: float  # s
     t_stand: float  # s
+    t_hold: float  # s
     liftoff_hold: float  # s
 
     @property
@@ -59,6 +60,7 @@ class CommandLimits:
     vx: float  # m/s
     vy: float  # m/s
     omega: float  # rad/s
+    accel: float  # m/s^2, horizontal acceleration of the body a path may ask for
 
 
 @dataclass(frozen=True)
@@ -134,6 +136,7 @@ def parse_controller(sec: Section, base: ControllerConfig | None) -> ControllerC
         kd=get("kd", lo=0.0, unit="N·m·s/rad"),
         t_limp=get("t_limp", lo=0.0, unit="s"),
         t_stand=get("t_stand", lo=0.2, unit="s"),
+        t_hold=get("t_hold", lo=0.0, unit="s"),
         liftoff_hold=get("liftoff_hold", lo=0.0, unit="s"),
     )
     sec.done()
@@ -217,6 +220,7 @@ def load_robot(path: str | Path) -> Robot:
         vx=cl.number("vx", positive=True, unit="m/s"),
         vy=cl.number("vy", positive=True, unit="m/s"),
         omega=cl.number("omega", positive=True, unit="rad/s"),
+        accel=cl.number("accel", positive=True, unit="m/s^2"),
     )
     cl.done()
     fall = top.section("fall")

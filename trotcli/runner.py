@@ -17,6 +17,7 @@ from trotcli.control.controller import Controller
 from trotcli.control.types import JointCommand, RobotState
 from trotcli.geometry import rpy, yaw_of
 from trotcli.mission import Mission
+from trotcli.mission.feasibility import make_tracker
 
 DONE, FELL, ABORTED = "done", "fell", "aborted"
 
@@ -43,6 +44,8 @@ class Trace:
     u: np.ndarray  # (n, 3) command actually used (saturated)
     v_body: np.ndarray  # (n, 3) measured vx, vy (heading frame, m/s) and yaw rate (rad/s)
     pose: np.ndarray  # (n, 3) trunk origin x, y (m) and yaw (rad)
+    X: np.ndarray  # (n, 3) tracked point x, y, θ (path missions; NaN otherwise)
+    X_ref: np.ndarray  # (n, 3) its reference at the same time
 
 
 @dataclass
@@ -66,8 +69,72 @@ class VelocityCommander:
     def __init__(self, mission: Mission):
         self.script = mission.script
 
+    lead_in = 0.0
+
+    def spawn_pose(self):
+        return None
+
+    def begin(self, state: RobotState) -> None:
+        pass
+
     def command(self, t: float, state: RobotState):
         return self.script.command(t)
+
+    def track(self, t: float, state: RobotState):
+        return _NAN3, _NAN3
+
+
+_NAN3 = (float("nan"),) * 3
+
+
+class TrackerCommander:
+    """U from the high-level tracker, updated every `period` (one step by default), held between.
+
+    The update lands on the tick where the controller plans the next step, so each step is
+    planned with a command computed from the pose at that instant.
+    """
+
+    def __init__(self, mission: Mission):
+        self.mission = mission
+        self.ref = mission.reference
+        self.tracker = make_tracker(mission)
+        self.period = mission.tracker.period
+        self.lead_in = mission.tracker.lead_in
+        self.preview = mission.tracker.preview
+        self.next = -self.lead_in
+        self.u = (0.0, 0.0, 0.0)
+        self.steps: list[tuple] = []  # (t, U, X, X_ref, error) at every update
+
+    def spawn_pose(self):
+        """World frame: start the robot with its tracked point on the reference's first pose."""
+        if self.mission.frame != "world":
+            return None
+        x, y, th, *_ = self.ref.at(0.0)
+        return self.tracker.origin((x, y, th))
+
+    def begin(self, state: RobotState) -> None:
+        if self.mission.frame == "start":
+            self.ref.anchor(self._X(state))
+
+    def _X(self, state: RobotState):
+        return self.tracker.point(state.pos[0], state.pos[1], yaw_of(state.quat))
+
+    def command(self, t: float, state: RobotState):
+        if t >= self.next - 1e-9:
+            X = self._X(state)
+            ref = self.ref.at(t)  # before t = 0 (the lead-in): hold the first pose
+            ahead = self.ref.at(t + self.period) if self.preview else None
+            self.u, e = self.tracker.command(X, ref, ahead, self.period)
+            self.steps.append((t, self.u, X, ref[:3], e))
+            self.next += self.period
+        return self.u
+
+    def track(self, t: float, state: RobotState):
+        return self._X(state), self.ref.at(t)[:3]
+
+
+def make_commander(mission: Mission):
+    return VelocityCommander(mission) if mission.script is not None else TrackerCommander(mission)
 
 
 def body_velocity(state: RobotState, yaw: float) -> tuple[float, float, float]:
@@ -98,24 +165,30 @@ def run(
     """Run a mission to its end, a fall, or a stop request. Never raises for a fall."""
     robot = mission.robot
     ctrl = Controller(robot)
-    commander = commander or VelocityCommander(mission)
+    commander = commander or make_commander(mission)
     dt = robot.controller.dt
-    t_trot0 = ctrl.t_trot0
+    # mission time 0: after the start-up and the commander's lead-in (trotting in place while
+    # the first steps' transient settles, holding the reference's first pose)
+    t_trot0 = ctrl.t_trot0 + commander.lead_in
     n_ticks = int(round((t_trot0 + mission.duration) / dt))
-    ts, us, vs, poses = [], [], [], []
+    ts, us, vs, poses, xs, refs = [], [], [], [], [], []
     events = []
     status, reason = DONE, ""
     wall0 = time.perf_counter()
-    state = backend.reset()
+    state = backend.reset(commander.spawn_pose())
     zero = (0.0, 0.0, 0.0)
     every = max(1, int(round(0.1 / dt)))  # progress at 10 Hz of robot time
     cmd: JointCommand | None = None
+    began = False
     k = 0
     for k in range(n_ticks):
         t = k * dt
         tm = t - t_trot0
         trotting = tm >= 0.0
-        u = commander.command(tm, state) if trotting else zero
+        if t >= ctrl.t_trot0 and not began:
+            commander.begin(state)
+            began = True
+        u = commander.command(tm, state) if t >= ctrl.t_trot0 else zero
         cmd = ctrl.tick(t, state, u)
         if log is not None:
             log.tick(t, state, cmd)
@@ -126,6 +199,9 @@ def run(
             us.append(ctrl.u)
             vs.append(body_velocity(state, yaw))
             poses.append((state.pos[0], state.pos[1], yaw))
+            X, X_ref = commander.track(tm, state)
+            xs.append(X)
+            refs.append(X_ref)
             why = fall_reason(state, robot.fall_height, robot.fall_tilt)
             if why:
                 status, reason = FELL, f"the robot fell at t = {tm:.2f} s: {why}"
@@ -142,6 +218,8 @@ def run(
         u=np.asarray(us, dtype=float).reshape(-1, 3),
         v_body=np.asarray(vs, dtype=float).reshape(-1, 3),
         pose=np.asarray(poses, dtype=float).reshape(-1, 3),
+        X=np.asarray(xs, dtype=float).reshape(-1, 3),
+        X_ref=np.asarray(refs, dtype=float).reshape(-1, 3),
     )
     t_reached = trace.t[-1] if len(trace.t) else 0.0
     wall = time.perf_counter() - wall0

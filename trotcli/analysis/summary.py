@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from trotcli.analysis.tracking import tracking_stats
 from trotcli.analysis.velocity import segment_results
 
 
@@ -66,5 +67,32 @@ def format_run_summary(mission, result, backend: str) -> str:
             "",
             "steady state (second half of each held segment), body frame:",
             format_table(headers, rows),
+        ]
+    if mission.reference is not None and len(tr.t):
+        stats = tracking_stats(tr.t, tr.X, tr.X_ref)
+        rows = []
+        names = {
+            "x": "x (m)",
+            "y": "y (m)",
+            "yaw": "yaw (rad)",
+            "cross": "cross-track (m)",
+            "along": "along-track (m)",
+        }
+        for key, label in names.items():
+            st = stats[key]
+            rows.append(
+                [
+                    label,
+                    f"{st.rms:.4f}",
+                    f"{st.max:.4f}",
+                    f"{st.t_max:.1f}",
+                    f"{st.p95:.4f}",
+                    f"{st.mean:+.4f}",
+                ]
+            )
+        parts += [
+            "",
+            "tracking error of the tracked point, reference minus actual, whole mission:",
+            format_table(["error", "rms", "max |e|", "at t s", "p95 |e|", "mean"], rows),
         ]
     return "\n".join(parts)

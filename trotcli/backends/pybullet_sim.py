@@ -13,7 +13,7 @@ import os
 import random
 import sys
 import time
-from math import sqrt
+from math import cos, sin, sqrt
 
 
 @contextlib.contextmanager
@@ -109,17 +109,24 @@ class PyBulletBackend:
         self._tau = [0.0] * 12
         self._wall0 = None
 
-    def reset(self) -> RobotState:
-        """Spawn the robot lying down (legs folded), joints jittered by the seed."""
+    def reset(self, start: tuple[float, float, float] | None = None) -> RobotState:
+        """Spawn the robot lying down (legs folded), joints jittered by the seed.
+
+        ``start`` is the trunk origin's (x, y, yaw) on the ground (default: the origin).
+        """
         p, sim = self.p, self.robot.sim
         rng = random.Random(self.seed)
         for i, j in enumerate(self.joints):
             q = sim.start_q[i % 3] + rng.uniform(-sim.start_noise, sim.start_noise)
             lo, hi = self.robot.q_min[i], self.robot.q_max[i]
             p.resetJointState(self.body, j, min(max(q, lo), hi), 0.0)
-        com_w = self._com  # trunk upright: CoM offset is the same in the world
+        x, y, yaw = start if start is not None else (0.0, 0.0, 0.0)
+        quat = (cos(0.5 * yaw), 0.0, 0.0, sin(0.5 * yaw))
+        com = quat_rotate(quat, self._com)  # PyBullet places the base by its centre of mass
         p.resetBasePositionAndOrientation(
-            self.body, [com_w[0], com_w[1], sim.start_height + com_w[2]], [0, 0, 0, 1]
+            self.body,
+            [x + com[0], y + com[1], sim.start_height + com[2]],
+            [0.0, 0.0, quat[3], quat[0]],
         )
         p.resetBaseVelocity(self.body, [0, 0, 0], [0, 0, 0])
         self.t = 0.0

@@ -7,6 +7,7 @@ import click
 from trotcli import __version__
 from trotcli.cli.common import TrotGroup
 from trotcli.cli.run import run_cmd
+from trotcli.cli.validate import validate_cmd
 
 
 @click.group(cls=TrotGroup, context_settings={"help_option_names": ["-h", "--help"]})
@@ -19,3 +20,4 @@ def main() -> None:
 
 
 main.add_command(run_cmd)
+main.add_command(validate_cmd)

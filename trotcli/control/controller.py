@@ -57,7 +57,9 @@ class Controller:
         self.robot = robot
         self.cfg = robot.controller
         c = self.cfg
-        self.t_trot0 = c.t_limp + c.t_stand  # s, controller time at which trotting starts
+        # s, controller time at which trotting starts: after the stand-up and a short hold that
+        # lets the trunk settle at its height (a trot started mid-rise yaws the body)
+        self.t_trot0 = c.t_limp + c.t_stand + c.t_hold
         lim = robot.limits
         self._lim = (lim.vx, lim.vy, lim.omega)
         # standing foot position of each leg in its hip frame: under the thigh joint
@@ -130,7 +132,7 @@ class Controller:
                 cs = [quintic(p[a], 0.0, 0.0, goal[a], 0.0, 0.0, c.t_stand) for a in range(3)]
                 self.plans[i] = _Plan(t0, c.t_stand, cs[0], cs[1], cs[2], None, STAND, -1,
                                       goal, (0.0, 0.0, 0.0))  # fmt: skip
-        sigma = smooth_step((t - t0) / c.t_stand)
+        sigma = smooth_step((t - t0) / c.t_stand)  # 1 during the hold
         ux, uy, uz = self._up(state.quat)
         f = 0.25 * self._mg * sigma
         force = (ux * f, uy * f, uz * f)  # each foot carries a quarter of the weight

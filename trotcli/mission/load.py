@@ -12,7 +12,8 @@ A mission is a YAML mapping::
       - {name: settle, duration: 2}
       - {name: go, duration: 8, vx: 0.5, ramp: 1.0}
 
-Every problem is an InputError naming the file, the line and the field.
+Path missions (kind: curve or waypoints) describe a reference for the tracked point instead;
+see README "Missions". Every problem is an InputError naming the file, the line and the field.
 """
 
 from __future__ import annotations
@@ -20,11 +21,31 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from trotcli.mission.feasibility import check_feasible
+from trotcli.mission.references import (
+    Circle,
+    Lemniscate,
+    Polyline,
+    Reference,
+    Yaw,
+    corner_radius,
+)
 from trotcli.mission.velocity import Segment, VelocityScript
 from trotcli.robot import Robot, resolve_robot, with_overrides
-from trotcli.yamlfile import Section, read_yaml
+from trotcli.yamlfile import InputError, Section, read_yaml
 
-KINDS = ("velocity",)
+KINDS = ("velocity", "curve", "waypoints")
+CURVES = ("lemniscate", "circle", "line")
+FRAMES = ("world", "start")
+
+
+@dataclass(frozen=True)
+class TrackerConfig:
+    K: tuple[float, float, float]  # 1/s, gain per axis (x, y, θ)
+    c: tuple[float, float]  # m, tracked point from C (midway between the rear hips), body frame
+    period: float  # s between updates of U (default: one step, t_s)
+    lead_in: float  # s of trotting in place on the first pose before mission time 0
+    preview: bool  # feed-forward = mean reference velocity over the coming step (else Ẋ_ref(t))
 
 
 @dataclass
@@ -36,11 +57,16 @@ class Mission:
     robot: Robot
     text: str  # the file as written (goes into the log)
     script: VelocityScript | None = None
+    reference: Reference | None = None
+    tracker: TrackerConfig | None = None
+    frame: str = "world"
 
     @property
     def duration(self) -> float:
         """Mission time (s), after the start-up."""
-        return self.script.duration if self.script else 0.0
+        if self.script is not None:
+            return self.script.duration
+        return self.reference.duration if self.reference is not None else 0.0
 
 
 def load_mission(path: str | Path) -> Mission:
@@ -65,6 +91,11 @@ def load_mission(path: str | Path) -> Mission:
     mission = Mission(str(path), name, kind, description, robot, text)
     if kind == "velocity":
         mission.script = _velocity_script(top, robot)
+    else:
+        mission.frame = top.string("frame", "world", choices=FRAMES)
+        mission.tracker = _tracker(top, robot)
+        mission.reference = _reference(top, robot, kind)
+        check_feasible(mission, top)
     top.done()
     return mission
 
@@ -101,3 +132,129 @@ def _velocity_script(top: Section, robot: Robot) -> VelocityScript:
         segments.append(Segment(name, t, duration, (u[0], u[1], u[2]), ramp, line))
         t += duration
     return VelocityScript(segments)
+
+
+def _tracker(top: Section, robot: Robot) -> TrackerConfig:
+    sec = top.section("tracker", default_empty=True)
+    k_raw = sec.raw("K", 3.0)
+    if isinstance(k_raw, list):
+        K = sec.vector("K", 3, unit="1/s")
+    else:
+        k = sec.number("K", 3.0, lo=0.0, unit="1/s")
+        K = (k, k, k)
+    if any(k < 0 for k in K):
+        raise sec.error("K", "gains must be >= 0")
+    c = sec.vector("c", 2, (0.05, 0.0), unit="m")
+    step_rate = 1.0 / robot.controller.t_s
+    rate = sec.number("rate", step_rate, positive=True, unit="Hz")
+    if rate > step_rate + 1e-9:
+        raise sec.error(
+            "rate",
+            f"{rate:g} Hz is faster than one update per step "
+            f"({step_rate:g} Hz for t_s = {robot.controller.t_s:g} s): the controller "
+            f"takes a new command only when a leg changes phase",
+        )
+    lead_in = sec.number("lead_in", 1.5, lo=0.0, unit="s")
+    preview = sec.boolean("preview", True)
+    sec.done()
+    return TrackerConfig(K, c, 1.0 / rate, lead_in, preview)
+
+
+def _yaw(top: Section, default_value: float, allow_waypoints: bool) -> Yaw:
+    raw = top.raw("yaw", "tangent")
+    modes = ("tangent", "waypoints") if allow_waypoints else ("tangent",)
+    if isinstance(raw, str):
+        mode = top.string("yaw", choices=modes)
+        return Yaw(mode)
+    value = top.number("yaw", unit="rad")
+    return Yaw("constant", value)
+
+
+def _reference(top: Section, robot: Robot, kind: str) -> Reference:
+    soft = top.number("soft_start", 3.0, lo=0.0, unit="s")
+    if kind == "curve":
+        sec = top.section("curve")
+        ctype = sec.string("type", choices=CURVES)
+        laps = sec.number("laps", 1.0, positive=True)
+        if ctype == "lemniscate":
+            cx, cy = sec.vector("center", 2, (-2.0, 0.0), unit="m")
+            path = Lemniscate(
+                cx,
+                cy,
+                sec.number("size", positive=True, unit="m"),
+                sec.number("period", positive=True, unit="s"),
+                laps,
+            )
+        elif ctype == "circle":
+            cx, cy = sec.vector("center", 2, (0.0, 0.0), unit="m")
+            direction = sec.string("direction", "ccw", choices=("ccw", "cw"))
+            path = Circle(
+                cx,
+                cy,
+                sec.number("radius", positive=True, unit="m"),
+                sec.number("period", positive=True, unit="s"),
+                direction == "ccw",
+                laps=laps,
+            )
+        else:
+            a = sec.vector("start", 2, unit="m")
+            b = sec.vector("end", 2, unit="m")
+            if a == b:
+                raise sec.error("end", "must differ from start")
+            path = Polyline([a, b], sec.number("speed", positive=True, unit="m/s"), 1.0)
+        sec.done()
+        yaw = _yaw(top, 0.0, allow_waypoints=False)
+        return Reference(path, yaw, soft)
+    # waypoints
+    pts, headings = [], []
+    items = top.items("waypoints")
+    if len(items) < 2:
+        raise top.error("waypoints", "needs at least two waypoints")
+    for item, where, line in items:
+        ok = (
+            isinstance(item, list)
+            and len(item) in (2, 3)
+            and all(isinstance(v, int | float) and not isinstance(v, bool) for v in item)
+        )
+        if not ok:
+            raise InputError(top.path, line, where, f"must be [x, y] or [x, y, yaw], got {item!r}")
+        p = (float(item[0]), float(item[1]))
+        if pts and p == pts[-1]:
+            raise InputError(top.path, line, where, "repeats the previous waypoint")
+        pts.append(p)
+        headings.append(float(item[2]) if len(item) == 3 else None)
+    speed = top.number("speed", positive=True, unit="m/s")
+    lim = robot.limits
+    r_min = corner_radius(speed, lim.omega, lim.accel)
+    radius = top.number("corner_radius", r_min, positive=True, unit="m")
+    if radius < r_min - 1e-12:
+        raise top.error(
+            "corner_radius",
+            f"{radius:g} m is too tight at {speed:g} m/s: turning needs at least {r_min:.3f} m "
+            f"(turn rate and acceleration within 80 % of the robot's limits)",
+        )
+    path = Polyline(pts, speed, radius)
+    for i in range(1, len(pts) - 1):  # each fillet must fit on the legs either side
+        room = min(_dist(pts[i - 1], pts[i]) - path.cuts[i - 1], _dist(pts[i], pts[i + 1]))
+        if path.cuts[i] > room + 1e-9:
+            _, where, line = items[i]
+            raise InputError(
+                top.path,
+                line,
+                where,
+                f"the corner needs {path.cuts[i]:.2f} m on each side for a {radius:.2f} m "
+                f"radius, but a leg is only {room:.2f} m long: move the waypoints apart or "
+                f"lower speed",
+            )
+    yaw = _yaw(top, 0.0, allow_waypoints=True)
+    if yaw.mode == "waypoints":
+        missing = [i for i, h in enumerate(headings) if h is None]
+        if missing:
+            _, where, line = items[missing[0]]
+            raise InputError(top.path, line, where, "yaw: waypoints needs [x, y, yaw] here")
+        yaw = Yaw("waypoints", headings=headings, distances=path.waypoint_s, speed=speed)
+    return Reference(path, yaw, soft)
+
+
+def _dist(a, b) -> float:
+    return ((a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2) ** 0.5

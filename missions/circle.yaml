@@ -1,0 +1,7 @@
+name: circle
+description: A circle of 1.5 m radius, counter-clockwise, one lap in 40 s, facing along the path.
+kind: curve
+robot: a1
+curve: {type: circle, center: [0, 1.5], radius: 1.5, period: 40, direction: ccw}
+yaw: tangent
+tracker: {K: 3, c: [0.05, 0]}

@@ -1,0 +1,11 @@
+name: lemniscate-constant-yaw
+description: >
+  The paper's waypoint-tracking case (section 5.2), constant yaw: the same lemniscate
+  (centre (-2, 0), a = 2 m, t_f = 90 s) with the heading held at pi/2, K = 3, c = (0.05, 0).
+  The robot walks the figure eight sideways and backwards as much as forwards.
+kind: curve
+robot: a1
+curve: {type: lemniscate, center: [-2, 0], size: 2, period: 90}
+yaw: 1.5707963267948966
+frame: world
+tracker: {K: 3, c: [0.05, 0]}

@@ -1,0 +1,7 @@
+name: lemniscate-fast
+description: The paper's lemniscate at t_f = 60 s (the authors' code), yaw tangent to the path.
+kind: curve
+robot: a1
+curve: {type: lemniscate, center: [-2, 0], size: 2, period: 60}
+yaw: tangent
+tracker: {K: 3, c: [0.05, 0]}

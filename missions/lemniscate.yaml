@@ -1,0 +1,10 @@
+name: lemniscate
+description: >
+  The paper's waypoint-tracking case (section 5.2), varying yaw: the lemniscate of eqs. 11-12
+  with centre (-2, 0), a = 2 m, t_f = 90 s, yaw tangent to the path, K = 3, c = (0.05, 0).
+kind: curve
+robot: a1
+curve: {type: lemniscate, center: [-2, 0], size: 2, period: 90}
+yaw: tangent
+frame: world
+tracker: {K: 3, c: [0.05, 0]}

@@ -1,0 +1,15 @@
+name: square
+description: >
+  A square of waypoints with 2 m sides at 0.3 m/s, facing along the path; the corners are
+  rounded to the smallest radius the robot's turn-rate and acceleration limits allow.
+kind: waypoints
+robot: a1
+waypoints:
+  - [0, 0]
+  - [2, 0]
+  - [2, 2]
+  - [0, 2]
+  - [0, 0]
+speed: 0.3
+yaw: tangent
+tracker: {K: 3, c: [0.05, 0]}
