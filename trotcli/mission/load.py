@@ -160,9 +160,11 @@ def _tracker(top: Section, robot: Robot) -> TrackerConfig:
     return TrackerConfig(K, c, 1.0 / rate, lead_in, preview)
 
 
-def _yaw(top: Section, default_value: float, allow_waypoints: bool) -> Yaw:
+def _yaw(top: Section, allow_waypoints: bool) -> Yaw:
     raw = top.raw("yaw", "tangent")
     modes = ("tangent", "waypoints") if allow_waypoints else ("tangent",)
+    if not top.has("yaw"):
+        return Yaw("tangent")
     if isinstance(raw, str):
         mode = top.string("yaw", choices=modes)
         return Yaw(mode)
@@ -203,7 +205,7 @@ def _reference(top: Section, robot: Robot, kind: str) -> Reference:
                 raise sec.error("end", "must differ from start")
             path = Polyline([a, b], sec.number("speed", positive=True, unit="m/s"), 1.0)
         sec.done()
-        yaw = _yaw(top, 0.0, allow_waypoints=False)
+        yaw = _yaw(top, allow_waypoints=False)
         return Reference(path, yaw, soft)
     # waypoints
     pts, headings = [], []
@@ -246,7 +248,7 @@ def _reference(top: Section, robot: Robot, kind: str) -> Reference:
                 f"radius, but a leg is only {room:.2f} m long: move the waypoints apart or "
                 f"lower speed",
             )
-    yaw = _yaw(top, 0.0, allow_waypoints=True)
+    yaw = _yaw(top, allow_waypoints=True)
     if yaw.mode == "waypoints":
         missing = [i for i, h in enumerate(headings) if h is None]
         if missing:
