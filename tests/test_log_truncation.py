@@ -1,0 +1,139 @@
+"""A log cut short (SIGKILL, full disk) is still read, loses at most about a second, and
+recover() turns it into a complete file that Rerun converts."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from trotcli.log import LogError, read_log, recover
+from trotcli.log.synthetic import write_synthetic
+
+
+@pytest.fixture(scope="module")
+def full(tmp_path_factory):
+    return write_synthetic(tmp_path_factory.mktemp("cut") / "full.mcap", 4.0)
+
+
+def cut(src: Path, dst: Path, fraction: float) -> Path:
+    data = src.read_bytes()
+    dst.write_bytes(data[: int(len(data) * fraction)])
+    return dst
+
+
+def assert_prefix(short, whole) -> None:
+    """Everything in ``short`` is the start of ``whole``, value for value."""
+    n = len(short.ticks)
+    for name in ("t", "q", "tau_ff", "pos", "contact", "phase"):
+        np.testing.assert_array_equal(getattr(short.ticks, name), getattr(whole.ticks, name)[:n])
+    m = len(short.steps)
+    np.testing.assert_array_equal(short.steps.err, whole.steps.err[:m])
+    assert short.events == whole.events[: len(short.events)]
+
+
+@pytest.mark.parametrize("fraction", [0.35, 0.8, 0.999])
+def test_truncated_log_is_read_and_recovered(full, tmp_path, fraction):
+    whole = read_log(full.path)
+    short_path = cut(full.path, tmp_path / "short.mcap", fraction)
+    short = read_log(short_path)
+    assert short.truncated
+    assert 0 < len(short.ticks) <= len(whole.ticks)  # 0.999: only the summary is lost
+    assert_prefix(short, whole)
+    assert short.metadata == whole.metadata and short.config == whole.config
+    assert short.mission_text == whole.mission_text
+
+    result = recover(short_path, tmp_path / "fixed.mcap")
+    assert result.truncated and result.attachments == 2 and result.metadata == 1
+    fixed = read_log(tmp_path / "fixed.mcap")
+    assert not fixed.truncated
+    assert len(fixed.ticks) == len(short.ticks)
+    assert_prefix(fixed, short)
+    assert fixed.metadata == short.metadata and fixed.mission_text == short.mission_text
+
+
+def test_log_cut_inside_its_first_records(full, tmp_path):
+    tiny = cut(full.path, tmp_path / "tiny.mcap", 0.0)
+    with pytest.raises(LogError, match="not an MCAP file"):
+        read_log(tiny)
+    # The header survives, the metadata record saying "trot" does not.
+    header_only = cut(full.path, tmp_path / "header.mcap", 80 / full.path.stat().st_size)
+    with pytest.raises(LogError, match="header.mcap: not a trot log"):
+        read_log(header_only)
+
+
+CHILD = textwrap.dedent(
+    """
+    import os, signal, sys, time
+    from pathlib import Path
+    from trotcli.log.synthetic import a1, synthetic_ticks
+    from trotcli.log.writer import LogWriter
+
+    path, kill_at, error_first = Path(sys.argv[1]), float(sys.argv[2]), sys.argv[3] == "1"
+    log = LogWriter(path, robot=a1(), mission_path="m.yaml", mission_text="x: 1\\n",
+                    config={}, metadata={"seed": 1})
+    start = time.perf_counter()
+    for t, state, cmd in synthetic_ticks(kill_at + 0.001):
+        log.tick(t, state, cmd)
+        # Robot time at 10x wall time, about the simulated loop's pace.
+        ahead = t / 10 - (time.perf_counter() - start)
+        if ahead > 0.002:
+            time.sleep(ahead)
+    if error_first:
+        log.event(t, "error", "about to be killed", "fatal")
+    print(t, flush=True)
+    os.kill(os.getpid(), signal.SIGKILL)
+    """
+)
+
+
+@pytest.mark.parametrize("error_first", [False, True])
+def test_sigkill_loses_at_most_a_second(tmp_path, error_first):
+    path = tmp_path / "killed.mcap"
+    kill_at = 2.75  # s of robot time, 0.75 s after the last flush
+    proc = subprocess.run(
+        [sys.executable, "-c", CHILD, str(path), str(kill_at), "1" if error_first else "0"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=Path(__file__).resolve().parents[1],
+    )
+    assert proc.returncode == -signal.SIGKILL, proc.stderr
+    last_written = float(proc.stdout.split()[0])
+    d = read_log(path)
+    assert d.truncated
+    lost = last_written - d.ticks.t[-1]
+    print(f"SIGKILL at t = {last_written:.3f} s lost {lost:.3f} s of ticks")
+    if error_first:  # an error event is flushed at once, with everything before it
+        assert lost == 0.0
+        assert d.events[-1].text == "about to be killed"
+    else:
+        assert 0.0 <= lost <= 1.0
+    fixed = tmp_path / "fixed.mcap"
+    recover(path, fixed)
+    assert len(read_log(fixed).ticks) == len(d.ticks)
+
+
+def test_recover_refuses_to_overwrite_its_source(full, tmp_path):
+    with pytest.raises(LogError, match="onto itself"):
+        recover(full.path, full.path)
+    junk = tmp_path / "junk.mcap"
+    junk.write_text("hello")
+    with pytest.raises(LogError, match="not an MCAP file"):
+        recover(junk, tmp_path / "out.mcap")
+
+
+def test_writer_never_closed_leaves_a_readable_file(tmp_path):
+    """A writer dropped without close() (the run died of an exception) leaves every chunk it
+    handed to the OS; the file only lacks its footer. (The synthetic run logs an error event
+    at t = 2.002 s, which flushes at once.)"""
+    w = write_synthetic(tmp_path / "open.mcap", 2.5, close=False, background=False)
+    d = read_log(w.path)
+    assert d.truncated
+    assert d.ticks.t[-1] == pytest.approx(2.002)
+    assert d.events[-1].level == "error"

@@ -1,0 +1,7 @@
+"""The one error the log package raises for a file it cannot use."""
+
+from __future__ import annotations
+
+
+class LogError(Exception):
+    """A file is not a (readable) trot log. The message is one line and names the file."""

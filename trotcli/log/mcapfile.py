@@ -1,0 +1,362 @@
+"""A chunked, zstd-compressed MCAP writer whose per-message cost is about 1 µs.
+
+mcap's own ``Writer`` spends 5-9 µs on every message (a record object, a dozen small stream
+writes, statistics kept per message) and compresses each chunk on the caller's thread: at
+500 Hz that alone would take the simulated loop below 12x real time, and on hardware it stalls
+the control loop for 1-2 ms once per chunk. This writer keeps mcap's record classes for
+everything rare and does three things differently:
+
+- a message is one ``struct`` call appended to a list; its index entry is two list appends;
+- schemas and channels are written straight to the data section, outside chunks, so a file
+  cut short still declares every channel even if its first chunk is lost;
+- finished chunks are compressed and written by one background thread (zstandard releases the
+  GIL), in order, with every other file write, so the caller never waits on I/O.
+
+The file is standard MCAP (v0): chunk, message, attachment and metadata indexes, statistics,
+summary offsets and a CRC'd footer; the data section CRC is left 0 (optional in the spec).
+"""
+
+from __future__ import annotations
+
+import struct
+import threading
+import zlib
+from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
+from pathlib import Path
+
+import zstandard
+from mcap.data_stream import RecordBuilder
+from mcap.opcode import Opcode
+from mcap.records import (
+    Attachment,
+    AttachmentIndex,
+    Channel,
+    Chunk,
+    ChunkIndex,
+    DataEnd,
+    Footer,
+    Header,
+    Metadata,
+    MetadataIndex,
+    Schema,
+    Statistics,
+    SummaryOffset,
+)
+
+MAGIC = b"\x89MCAP0\r\n"
+_MESSAGE = struct.Struct("<BQHIQQ")  # opcode, length, channel, sequence, log_time, publish_time
+_MESSAGE_OVERHEAD = _MESSAGE.size  # 31 bytes before the payload
+_FOOTER_HEAD = struct.Struct("<BQQQ")
+
+
+def _record(rec: object) -> bytes:
+    b = RecordBuilder()
+    rec.write(b)  # type: ignore[attr-defined]
+    return b.end()
+
+
+def _message_index(channel_id: int, flat: list[int]) -> bytes:
+    """A MessageIndex record from ``[log_time, offset, log_time, offset, ...]``."""
+    n = len(flat)
+    body = struct.pack(f"<HI{n}Q", channel_id, 8 * n, *flat)
+    return struct.pack("<BQ", Opcode.MESSAGE_INDEX, len(body)) + body
+
+
+class McapFile:
+    """Write one MCAP file. Not thread-safe: call it from one thread (its worker is its own).
+
+    Args:
+        path: file to create (overwritten).
+        profile, library: the Header record's fields.
+        level: zstd level (3 is the knee: higher levels cost 3x the time for < 1 % size).
+        background: compress and write on a worker thread (False: on the caller's).
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        *,
+        profile: str = "",
+        library: str = "",
+        level: int = 3,
+        background: bool = True,
+    ) -> None:
+        self.path = Path(path)
+        self._file = open(self.path, "wb")  # noqa: SIM115 - closed by finish()
+        # Used by whichever single thread writes (the worker, or the caller without one).
+        self._cctx = zstandard.ZstdCompressor(level=level)
+        self._pool = ThreadPoolExecutor(1, thread_name_prefix="mcap") if background else None
+        self._pending: list[Future] = []
+        self._lock = threading.Lock()  # guards _error
+        self._error: BaseException | None = None
+        self._finished = False
+        # Writer-thread state: file position and everything the summary needs.
+        self._pos = 0
+        self._chunk_indexes: list[ChunkIndex] = []
+        self._attachment_indexes: list[AttachmentIndex] = []
+        self._metadata_indexes: list[MetadataIndex] = []
+        # Caller-thread state.
+        self._schemas: dict[int, Schema] = {}
+        self._channels: dict[int, Channel] = {}
+        self._counts: dict[int, int] = {}
+        self._t_start: int | None = None
+        self._t_end = 0
+        self._new_chunk()
+        self._submit(self._write, MAGIC + _record(Header(profile=profile, library=library)))
+
+    # -- caller side -------------------------------------------------------------------------
+
+    def _new_chunk(self) -> None:
+        self._parts: list[bytes] = []
+        self._offset = 0  # bytes in the chunk so far
+        self._index: dict[int, list[int]] = {ch: [] for ch in self._channels}
+
+    def register_schema(self, name: str, encoding: str, data: bytes) -> int:
+        sid = len(self._schemas) + 1
+        schema = Schema(id=sid, name=name, encoding=encoding, data=data)
+        self._schemas[sid] = schema
+        self._submit(self._write, _record(schema))
+        return sid
+
+    def register_channel(
+        self, topic: str, message_encoding: str, schema_id: int, metadata: dict | None = None
+    ) -> int:
+        cid = len(self._channels) + 1
+        channel = Channel(
+            id=cid,
+            topic=topic,
+            message_encoding=message_encoding,
+            schema_id=schema_id,
+            metadata=dict(metadata or {}),
+        )
+        self._channels[cid] = channel
+        self._counts[cid] = 0
+        self._index[cid] = []
+        self._submit(self._write, _record(channel))
+        return cid
+
+    def add(
+        self,
+        channel_id: int,
+        log_time: int,
+        data: bytes,
+        sequence: int = 0,
+        publish_time: int | None = None,
+    ) -> None:
+        """Append one message to the open chunk. Times in ns; publish time defaults to the
+        log time."""
+        pub = log_time if publish_time is None else publish_time
+        self._parts.append(
+            _MESSAGE.pack(Opcode.MESSAGE, 22 + len(data), channel_id, sequence, log_time, pub)
+        )
+        self._parts.append(data)
+        idx = self._index[channel_id]
+        idx.append(log_time)
+        idx.append(self._offset)
+        self._offset += _MESSAGE_OVERHEAD + len(data)
+
+    def add_metadata(self, name: str, data: dict[str, str]) -> None:
+        self.flush_chunk()  # keeps records in the order they were given
+        self._submit(self._write_indexed, _record(Metadata(name=name, metadata=data)), name, None)
+
+    def add_attachment(
+        self, name: str, media_type: str, data: bytes, log_time: int, create_time: int
+    ) -> None:
+        self.flush_chunk()
+        rec = Attachment(
+            create_time=create_time,
+            log_time=log_time,
+            name=name,
+            media_type=media_type,
+            data=data,
+        )
+        meta = (create_time, log_time, len(data), media_type)
+        self._submit(self._write_indexed, _record(rec), name, meta)
+
+    @property
+    def chunk_bytes(self) -> int:
+        """Uncompressed size of the open chunk so far."""
+        return self._offset
+
+    def flush_chunk(self) -> None:
+        """Close the open chunk (if it has messages) and queue it for writing."""
+        if not self._offset:
+            return
+        index = {ch: flat for ch, flat in self._index.items() if flat}
+        t0 = min(min(flat[0::2]) for flat in index.values())
+        t1 = max(max(flat[0::2]) for flat in index.values())
+        for ch, flat in index.items():
+            self._counts[ch] += len(flat) // 2
+        self._t_start = t0 if self._t_start is None else min(self._t_start, t0)
+        self._t_end = max(self._t_end, t1)
+        self._submit(self._write_chunk, self._parts, index, t0, t1)
+        self._new_chunk()
+
+    def flush(self, wait: bool = False) -> None:
+        """Close the open chunk and hand everything so far to the OS: at once in the
+        background (a crash then loses only what the worker has not written, milliseconds),
+        or before returning with ``wait``."""
+        self.flush_chunk()
+        self._submit(self._file.flush)
+        if wait:
+            self._wait()
+
+    def finish(self) -> None:
+        """Write the summary and footer and close the file. Idempotent."""
+        if self._finished:
+            return
+        self._finished = True
+        try:
+            self.flush_chunk()
+            stats = Statistics(
+                message_count=sum(self._counts.values()),
+                schema_count=len(self._schemas),
+                channel_count=len(self._channels),
+                attachment_count=0,  # filled in by the writer thread, which knows
+                metadata_count=0,
+                chunk_count=0,
+                message_start_time=self._t_start or 0,
+                message_end_time=self._t_end,
+                channel_message_counts=dict(self._counts),
+            )
+            self._submit(self._write_summary, stats)
+            self._wait()
+        finally:
+            if self._pool is not None:
+                self._pool.shutdown(wait=True)
+            self._file.close()
+        self._raise_pending()
+
+    def _submit(self, fn: Callable, *args: object) -> None:
+        self._raise_pending()
+        if self._pool is None:
+            fn(*args)
+            return
+        self._pending = [f for f in self._pending if not f.done()]
+        self._pending.append(self._pool.submit(self._guarded, fn, *args))
+
+    def _guarded(self, fn: Callable, *args: object) -> None:
+        try:
+            fn(*args)
+        except BaseException as e:  # reported to the caller at its next call
+            with self._lock:
+                if self._error is None:
+                    self._error = e
+
+    def _wait(self) -> None:
+        for f in self._pending:
+            f.result()
+        self._pending = []
+        self._raise_pending()
+
+    def _raise_pending(self) -> None:
+        with self._lock:
+            err, self._error = self._error, None
+        if err is not None:
+            raise OSError(f"{self.path}: writing the log failed: {err}") from err
+
+    # -- writer side (the worker thread, or the caller's when not in background) -------------
+
+    def _write(self, data: bytes) -> None:
+        self._file.write(data)
+        self._pos += len(data)
+
+    def _write_indexed(self, record: bytes, name: str, attachment: tuple | None) -> None:
+        offset = self._pos
+        self._write(record)
+        if attachment is None:
+            self._metadata_indexes.append(
+                MetadataIndex(offset=offset, length=len(record), name=name)
+            )
+        else:
+            create_time, log_time, size, media_type = attachment
+            self._attachment_indexes.append(
+                AttachmentIndex(
+                    offset=offset,
+                    length=len(record),
+                    create_time=create_time,
+                    log_time=log_time,
+                    data_size=size,
+                    name=name,
+                    media_type=media_type,
+                )
+            )
+
+    def _write_chunk(self, parts: list[bytes], index: dict[int, list[int]], t0: int, t1: int):
+        records = b"".join(parts)
+        compressed = self._cctx.compress(records)
+        chunk = _record(
+            Chunk(
+                compression="zstd",
+                data=compressed,
+                message_start_time=t0,
+                message_end_time=t1,
+                uncompressed_crc=zlib.crc32(records),
+                uncompressed_size=len(records),
+            )
+        )
+        chunk_offset = self._pos
+        self._write(chunk)
+        index_offsets = {}
+        index_start = self._pos
+        for ch, flat in index.items():
+            index_offsets[ch] = self._pos
+            self._write(_message_index(ch, flat))
+        self._chunk_indexes.append(
+            ChunkIndex(
+                message_start_time=t0,
+                message_end_time=t1,
+                chunk_start_offset=chunk_offset,
+                chunk_length=len(chunk),
+                message_index_offsets=index_offsets,
+                message_index_length=self._pos - index_start,
+                compression="zstd",
+                compressed_size=len(compressed),
+                uncompressed_size=len(records),
+            )
+        )
+
+    def _write_summary(self, stats: Statistics) -> None:
+        self._write(_record(DataEnd(data_section_crc=0)))
+        summary_start = self._pos
+        stats.attachment_count = len(self._attachment_indexes)
+        stats.metadata_count = len(self._metadata_indexes)
+        stats.chunk_count = len(self._chunk_indexes)
+        groups = [
+            (Opcode.SCHEMA, list(self._schemas.values())),
+            (Opcode.CHANNEL, list(self._channels.values())),
+            (Opcode.STATISTICS, [stats]),
+            (Opcode.CHUNK_INDEX, self._chunk_indexes),
+            (Opcode.ATTACHMENT_INDEX, self._attachment_indexes),
+            (Opcode.METADATA_INDEX, self._metadata_indexes),
+        ]
+        summary = bytearray()
+        offsets = []
+        for opcode, recs in groups:
+            if not recs:
+                continue
+            start = len(summary)
+            for r in recs:
+                summary += _record(r)
+            offsets.append(
+                SummaryOffset(
+                    group_opcode=opcode,
+                    group_start=summary_start + start,
+                    group_length=len(summary) - start,
+                )
+            )
+        summary_offset_start = summary_start + len(summary)
+        for o in offsets:
+            summary += _record(o)
+        crc = zlib.crc32(summary)
+        crc = zlib.crc32(
+            _FOOTER_HEAD.pack(Opcode.FOOTER, 20, summary_start, summary_offset_start), crc
+        )
+        footer = Footer(
+            summary_start=summary_start,
+            summary_offset_start=summary_offset_start,
+            summary_crc=crc,
+        )
+        self._write(bytes(summary) + _record(footer) + MAGIC)
+        self._file.flush()
