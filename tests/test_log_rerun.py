@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from trotcli.log import read_log, recover
+from trotcli.log.schemas import round_f32
 from trotcli.log.synthetic import Written, a1, write_synthetic
 from trotcli.log.urdf import resolve_urdf
 
@@ -123,7 +124,7 @@ def test_ticks_and_steps_are_decoded_by_reflection(converted):
     for k in (0, 1, 777, len(ticks) - 1):
         t, state, cmd = written.ticks[k]
         assert ticks[k]["t"] == t
-        np.testing.assert_array_equal(ticks[k]["q"], f32(state.q))
+        np.testing.assert_array_equal(ticks[k]["q"], round_f32(state.q))
         np.testing.assert_array_equal(ticks[k]["kp"], f32(cmd.kp))
         assert ticks[k]["phase"] == list(cmd.phase)
         assert ticks[k]["contact"] == list(state.contact)

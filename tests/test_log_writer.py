@@ -17,7 +17,7 @@ from mcap.writer import Writer
 
 from trotcli.log import LogError, LogWriter, read_log
 from trotcli.log.scan import RawMessage, Scanner
-from trotcli.log.schemas import TICK
+from trotcli.log.schemas import TICK, TICK_ROUNDED, round_f32
 from trotcli.log.synthetic import Written, a1, synthetic_ticks, write_synthetic
 from trotcli.log.urdf import resolve_urdf, viewer_urdf
 
@@ -56,11 +56,11 @@ def test_read_log_returns_what_was_written(written: Written):
         ("quat", [s.quat for s in states]),
         ("vel", [s.vel for s in states]),
         ("gyro", [s.gyro for s in states]),
-        ("omega_world", [s.omega_world for s in states]),
     ]:
         got = getattr(ticks, name)
         assert got.dtype == np.float64, name
-        np.testing.assert_array_equal(got, f32(rows), err_msg=name)  # the float32 value
+        want = round_f32(rows, name) if name in TICK_ROUNDED else f32(rows)  # what is kept
+        np.testing.assert_array_equal(got, want, err_msg=name)
     assert ticks.contact.dtype == bool
     np.testing.assert_array_equal(ticks.contact, [s.contact for s in states])
     np.testing.assert_array_equal(ticks.phase, [c.phase for c in cmds])
@@ -116,8 +116,8 @@ def test_tick_and_step_bytes_decode_with_protobuf(written: Written):
     for raw, (t, s, c) in zip(ticks, written.ticks, strict=True):
         m = tick_cls.FromString(raw.data)
         assert m.t == t
-        np.testing.assert_array_equal(list(m.q), f32(s.q))
-        np.testing.assert_array_equal(list(m.tau_ff), f32(c.tau))
+        np.testing.assert_array_equal(list(m.q), round_f32(s.q))
+        np.testing.assert_array_equal(list(m.tau_ff), round_f32(c.tau, "tau_ff"))
         np.testing.assert_array_equal(list(m.quat), f32(s.quat))
         assert list(m.contact) == list(s.contact)
         assert list(m.phase) == list(c.phase)
@@ -247,7 +247,7 @@ def test_huge_values_are_clamped_not_fatal(tmp_path: Path):
     ) as log:
         log.tick(0.0, state, cmd)
     d = read_log(tmp_path / "big.mcap")
-    assert d.ticks.dq[0, 3] == np.finfo(np.float32).max
+    assert d.ticks.dq[0, 3] == round_f32(np.finfo(np.float32).max, "dq")
     assert d.ticks.q[0, 0] == np.inf
     assert d.events[-1].text == "log closed: done"
 
@@ -296,6 +296,6 @@ def test_file_is_valid_for_mcaps_seeking_reader(written: Written):
 
 
 def test_tick_layout_is_fixed():
-    """Every tick is the same 541 bytes: what makes one struct call encode it and one numpy
+    """Every tick is the same 518 bytes: what makes one struct call encode it and one numpy
     view decode a whole file."""
-    assert TICK.size == struct.calcsize(TICK.struct.format) == 541
+    assert TICK.size == struct.calcsize(TICK.struct.format) == 518

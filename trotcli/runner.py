@@ -1,25 +1,26 @@
-"""The one loop: mission -> command U -> controller -> joint command -> backend, once per tick.
+"""The one loop: mission -> command U -> controller -> joint command -> safety -> backend.
 
-Everything else (the logger, the progress bar, the trace for the summary) watches from the
-side. The loop is paced by the backend: the simulator steps physics, the robot's backend waits
-for the next 2 ms slot.
+Everything else (the log, the progress bar, the trace for the summary) watches from the side.
+The loop is paced by the backend: the simulator steps physics, the robot's backend waits for
+the next 2 ms slot. Mission time 0 is when the trot starts (plus, on a path, the lead-in).
 """
 
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from math import cos, sin
+from math import cos, nan, sin
 
 import numpy as np
 
 from trotcli.control.controller import Controller
-from trotcli.control.types import JointCommand, RobotState
+from trotcli.control.types import RobotState
 from trotcli.geometry import rpy, yaw_of
 from trotcli.mission import Mission
 from trotcli.mission.feasibility import make_tracker
 
 DONE, FELL, ABORTED = "done", "fell", "aborted"
+_NAN3 = (nan, nan, nan)
 
 
 class StopFlag:
@@ -38,7 +39,7 @@ class StopFlag:
 
 @dataclass
 class Trace:
-    """Per-tick samples of the trotting part of a run, for the summary (numpy arrays)."""
+    """Per-tick samples of the trotting part of a run (mission time >= 0), numpy arrays."""
 
     t: np.ndarray  # s, mission time
     u: np.ndarray  # (n, 3) command actually used (saturated)
@@ -53,7 +54,7 @@ class RunResult:
     status: str  # done, fell, aborted
     reason: str
     t_mission: float  # s of mission time reached
-    t_robot: float  # s of robot time simulated or run, start-up included
+    t_robot: float  # s of robot time run, start-up included
     wall: float  # s
     trace: Trace
     events: list = field(default_factory=list)
@@ -64,12 +65,15 @@ class RunResult:
 
 
 class VelocityCommander:
-    """U(t) straight from a velocity script."""
+    """U(t) straight from a velocity script; a step record every t_s for the log."""
+
+    lead_in = 0.0
 
     def __init__(self, mission: Mission):
         self.script = mission.script
-
-    lead_in = 0.0
+        self.period = mission.robot.controller.t_s
+        self.next = 0.0
+        self.update = None  # (t, U, X, X_ref, error) when this tick started a step
 
     def spawn_pose(self):
         return None
@@ -78,13 +82,14 @@ class VelocityCommander:
         pass
 
     def command(self, t: float, state: RobotState):
-        return self.script.command(t)
+        u = self.script.command(t)
+        if t >= self.next - 1e-9:
+            self.update = (t, u, _NAN3, _NAN3, _NAN3)
+            self.next += self.period
+        return u
 
     def track(self, t: float, state: RobotState):
         return _NAN3, _NAN3
-
-
-_NAN3 = (float("nan"),) * 3
 
 
 class TrackerCommander:
@@ -103,7 +108,7 @@ class TrackerCommander:
         self.preview = mission.tracker.preview
         self.next = -self.lead_in
         self.u = (0.0, 0.0, 0.0)
-        self.steps: list[tuple] = []  # (t, U, X, X_ref, error) at every update
+        self.update = None
 
     def spawn_pose(self):
         """World frame: start the robot with its tracked point on the reference's first pose."""
@@ -125,12 +130,19 @@ class TrackerCommander:
             ref = self.ref.at(t)  # before t = 0 (the lead-in): hold the first pose
             ahead = self.ref.at(t + self.period) if self.preview else None
             self.u, e = self.tracker.command(X, ref, ahead, self.period)
-            self.steps.append((t, self.u, X, ref[:3], e))
+            self.update = (t, self.u, X, ref[:3], e)
             self.next += self.period
         return self.u
 
     def track(self, t: float, state: RobotState):
         return self._X(state), self.ref.at(t)[:3]
+
+
+def mission_t_zero(mission: Mission) -> float:
+    """Robot time (s) at which mission time 0 falls: start-up, then any lead-in."""
+    c = mission.robot.controller
+    lead_in = mission.tracker.lead_in if mission.tracker is not None else 0.0
+    return c.t_limp + c.t_stand + c.t_hold + lead_in
 
 
 def make_commander(mission: Mission):
@@ -153,6 +165,15 @@ def fall_reason(state: RobotState, min_height: float, max_tilt: float) -> str:
     return ""
 
 
+class _NoLog:
+    """Stands in for a LogWriter when a run is not logged."""
+
+    def tick(self, *a) -> None:
+        pass
+
+    step = event = reference_path = tick
+
+
 def run(
     mission: Mission,
     backend,
@@ -166,61 +187,87 @@ def run(
     robot = mission.robot
     ctrl = Controller(robot)
     commander = commander or make_commander(mission)
+    log = log if log is not None else _NoLog()
     dt = robot.controller.dt
     # mission time 0: after the start-up and the commander's lead-in (trotting in place while
     # the first steps' transient settles, holding the reference's first pose)
-    t_trot0 = ctrl.t_trot0 + commander.lead_in
-    n_ticks = int(round((t_trot0 + mission.duration) / dt))
+    t_trot0 = ctrl.t_trot0
+    t_zero = t_trot0 + commander.lead_in
+    n_ticks = int(round((t_zero + mission.duration) / dt))
     ts, us, vs, poses, xs, refs = [], [], [], [], [], []
     events = []
+
+    def event(t: float, level: str, text: str, kind: str) -> None:
+        events.append({"t": t, "level": level, "text": text, "kind": kind})
+        log.event(t, level, text, kind)
+
+    if mission.reference is not None:
+        log.reference_path([(r[1], r[2], 0.0) for r in mission.reference.sample(0.1)])
     status, reason = DONE, ""
     wall0 = time.perf_counter()
     state = backend.reset(commander.spawn_pose())
+    event(0.0, "info", f"mission {mission.name} ({mission.kind}) starts: start-up", "start")
     zero = (0.0, 0.0, 0.0)
     every = max(1, int(round(0.1 / dt)))  # progress at 10 Hz of robot time
-    cmd: JointCommand | None = None
-    began = False
-    k = 0
+    mode = ""
+    k = -1
     for k in range(n_ticks):
         t = k * dt
-        tm = t - t_trot0
-        trotting = tm >= 0.0
-        if t >= ctrl.t_trot0 and not began:
+        tm = t - t_zero
+        trotting = t >= t_trot0
+        if trotting and mode != "trot":
             commander.begin(state)
-            began = True
-        u = commander.command(tm, state) if t >= ctrl.t_trot0 else zero
+            if commander.lead_in > 0:
+                event(
+                    t,
+                    "info",
+                    f"trotting: {commander.lead_in:g} s lead-in on the first pose",
+                    "phase",
+                )
+        u = commander.command(tm, state) if trotting else zero
         cmd = ctrl.tick(t, state, u)
-        if log is not None:
-            log.tick(t, state, cmd)
-        state = backend.step(cmd)
-        if trotting:
-            yaw = yaw_of(state.quat)
+        if ctrl.mode != mode:
+            mode = ctrl.mode
+            event(t, "info", f"controller: {mode}", "phase")
+        yaw = yaw_of(state.quat)
+        v = body_velocity(state, yaw)
+        if tm >= 0.0:  # the state this tick acted on, as logged
+            X, X_ref = commander.track(tm, state)
+            log.tick(t, state, cmd, ctrl.u, X_ref)
             ts.append(tm)
             us.append(ctrl.u)
-            vs.append(body_velocity(state, yaw))
+            vs.append(v)
             poses.append((state.pos[0], state.pos[1], yaw))
-            X, X_ref = commander.track(tm, state)
             xs.append(X)
             refs.append(X_ref)
+        else:
+            log.tick(t, state, cmd, ctrl.u if trotting else zero)
+        upd = commander.update
+        if upd is not None:
+            commander.update = None
+            log.step(t, upd[1], v, upd[3], upd[2], upd[4])
+        state = backend.step(cmd)
+        if trotting:
             why = fall_reason(state, robot.fall_height, robot.fall_tilt)
             if why:
                 status, reason = FELL, f"the robot fell at t = {tm:.2f} s: {why}"
+                event(t + dt, "error", reason, "fall")
                 break
         if stop:
             status, reason = ABORTED, f"stopped at t = {tm:.2f} s: {stop.reason}"
+            event(t + dt, "warning", reason, "abort")
             break
         if progress is not None and k % every == 0:
-            progress(tm, mission.duration)
+            progress(max(0.0, tm), mission.duration)
+    else:
+        event(n_ticks * dt, "info", f"mission {mission.name} done", "end")
     if progress is not None:
-        progress(min(max(0.0, (k + 1) * dt - t_trot0), mission.duration), mission.duration)
-    trace = Trace(
-        t=np.asarray(ts, dtype=float),
-        u=np.asarray(us, dtype=float).reshape(-1, 3),
-        v_body=np.asarray(vs, dtype=float).reshape(-1, 3),
-        pose=np.asarray(poses, dtype=float).reshape(-1, 3),
-        X=np.asarray(xs, dtype=float).reshape(-1, 3),
-        X_ref=np.asarray(refs, dtype=float).reshape(-1, 3),
-    )
-    t_reached = trace.t[-1] if len(trace.t) else 0.0
+        progress(min(max(0.0, (k + 1) * dt - t_zero), mission.duration), mission.duration)
+
+    def arr(rows):
+        return np.asarray(rows, dtype=float).reshape(-1, 3)
+
+    trace = Trace(np.asarray(ts, dtype=float), arr(us), arr(vs), arr(poses), arr(xs), arr(refs))
+    t_reached = float(trace.t[-1]) if len(trace.t) else 0.0
     wall = time.perf_counter() - wall0
-    return RunResult(status, reason, float(t_reached), (k + 1) * dt, wall, trace, events)
+    return RunResult(status, reason, t_reached, (k + 1) * dt, wall, trace, events)

@@ -130,6 +130,7 @@ class PyBulletBackend:
         )
         p.resetBaseVelocity(self.body, [0, 0, 0], [0, 0, 0])
         self.t = 0.0
+        self._k = 0
         self._tau = [0.0] * 12
         self._js = p.getJointStates(self.body, self.joints)
         self._wall0 = time.perf_counter()
@@ -156,7 +157,8 @@ class PyBulletBackend:
             step(physicsClientId=cid)
             js = read(body, joints, physicsClientId=cid)
         self._js = js
-        self.t += self.substeps * self.dt
+        self._k += self.substeps
+        self.t = self._k * self.dt  # a count, not a sum: exactly the controller's k * dt
         if self.realtime:
             ahead = self.t - (time.perf_counter() - self._wall0)
             if ahead > 0:

@@ -1,4 +1,4 @@
-"""`trot run MISSION`: run a mission on the simulator (or the robot) and summarise it."""
+"""`trot run MISSION`: run a mission on the simulator (or the robot), log it, summarise it."""
 
 from __future__ import annotations
 
@@ -9,8 +9,9 @@ import click
 
 from trotcli.analysis.summary import format_run_summary
 from trotcli.cli.common import Progress
+from trotcli.log.runlog import log_path, open_run_log
 from trotcli.mission import load_mission
-from trotcli.runner import StopFlag, run
+from trotcli.runner import StopFlag, mission_t_zero, run
 
 
 @click.command("run")
@@ -42,7 +43,7 @@ from trotcli.runner import StopFlag, run
 def run_cmd(
     mission: Path, backend: str, gui: bool, realtime: bool, seed: int, out: Path, quiet: bool
 ) -> None:
-    """Run MISSION (a YAML file) and print a per-segment summary.
+    """Run MISSION (a YAML file), log it to OUT, print a summary.
 
     Exit code 0 when the mission completes, 1 when it fails (the robot fell or the run was
     stopped), 2 for bad input.
@@ -50,21 +51,34 @@ def run_cmd(
     m = load_mission(mission)
     from trotcli.backends.pybullet_sim import PyBulletBackend
 
+    path = log_path(out, m.name)
+    click.echo(f"log: {path}", err=True)
     be = PyBulletBackend(m.robot, gui=gui, realtime=realtime, seed=seed)
+    log = open_run_log(path, m, t_zero=mission_t_zero(m), backend=backend, seed=seed)
+    result = run_logged(m, be, log, quiet=quiet)
+    click.echo(format_run_summary(m, result, backend))
+    click.echo(f"log: {path}")
+    if result.status != "done":
+        click.echo(f"trot: mission failed: {result.reason}", err=True)
+    raise SystemExit(result.exit_code)
+
+
+def run_logged(m, be, log, *, quiet: bool = True, label: str | None = None):
+    """Run with Ctrl-C / SIGTERM ending the mission cleanly; the log is always finished."""
     stop = StopFlag()
     previous = {
         s: signal.signal(s, lambda n, f: stop.set(signal.Signals(n).name))
         for s in (signal.SIGINT, signal.SIGTERM)
     }
-    progress = Progress(f"{m.name}", enabled=None if not quiet else False)
+    progress = Progress(label or m.name, enabled=None if not quiet else False)
+    result = None
     try:
-        result = run(m, be, progress=progress, stop=stop)
+        result = run(m, be, progress=progress, stop=stop, log=log)
     finally:
         progress.close()
         be.close()
         for s, h in previous.items():
             signal.signal(s, h)
-    click.echo(format_run_summary(m, result, backend))
-    if result.status != "done":
-        click.echo(f"trot: mission failed: {result.reason}", err=True)
-    raise SystemExit(result.exit_code)
+        reason = result.reason or result.status if result is not None else "crashed"
+        log.close(reason)
+    return result

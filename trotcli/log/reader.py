@@ -39,12 +39,11 @@ class Ticks:
     quat: np.ndarray  # (n, 4) w, x, y, z
     vel: np.ndarray  # (n, 3) m/s, world
     gyro: np.ndarray  # (n, 3) rad/s, body
-    omega_world: np.ndarray  # (n, 3) rad/s, world
     contact: np.ndarray  # (n, 4) bool
     phase: np.ndarray  # (n, 4) uint8, trotcli.control.types phase codes
     u: np.ndarray  # (n, 3) command in use: vx, vy (m/s), omega (rad/s)
-    track: np.ndarray  # (n, 3) tracked point x, y (m), yaw (rad); NaN without a path
-    track_ref: np.ndarray  # (n, 3) its reference at the same time
+    track_ref: np.ndarray  # (n, 3) reference pose of the tracked point; NaN without a path
+    t_lag: np.ndarray  # (n,) s, backend clock of the state minus t (hardware: loop jitter)
 
     def __len__(self) -> int:
         return len(self.t)

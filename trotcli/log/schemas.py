@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from functools import cache
 
+import numpy as np
 from google.protobuf import descriptor as _descriptor
 from google.protobuf import descriptor_pb2
 
@@ -49,14 +50,37 @@ TICK = FixedLayout(
         Field("quat", 11, "float", 4),  # w, x, y, z, world <- trunk
         Field("vel", 12, "float", 3),  # m/s, trunk origin, world
         Field("gyro", 13, "float", 3),  # rad/s, body frame
-        Field("omega_world", 14, "float", 3),  # rad/s, world frame
         Field("contact", 15, "bool", 4),  # per leg FR FL RR RL
         Field("phase", 16, "small_uint32", 4),  # per leg, trotcli.control.types.PHASE_NAMES
         Field("u", 17, "float", 3),  # command in use: vx, vy m/s, omega rad/s (body frame)
-        Field("track", 18, "float", 3),  # tracked point x, y m, yaw rad (NaN: no path)
-        Field("track_ref", 19, "float", 3),  # its reference at the same time
+        Field("track_ref", 19, "float", 3),  # reference pose x, y m, yaw rad of the tracked
+        # point (NaN: no path); the point itself follows from pos, quat and config's offset
+        Field("t_lag", 20, "float"),  # s, backend clock of the state minus t (0 in simulation)
     ],
 )
+
+# Mantissa bits dropped per tick field. The low bits of noisy float32 data are incompressible;
+# dropping them keeps a log under 10 MB per minute of robot time. Angles keep 16 significant
+# bits (relative 3e-5: 8e-5 rad at 2.7 rad, about an A1 encoder step), rates and torques 14
+# (relative 1.2e-4: 4e-3 N·m at 33 N·m, the A1 wire format's own torque step).
+TICK_ROUNDED = {
+    "q": 8,
+    "q_ref": 8,
+    "dq": 10,
+    "tau": 10,
+    "dq_ref": 10,
+    "tau_ff": 10,
+    "vel": 10,
+    "gyro": 10,
+}
+
+
+def round_f32(values, field: str = "q") -> np.ndarray:
+    """What the log keeps of float values of a TICK_ROUNDED field (as float64)."""
+    a = np.asarray(values, dtype=np.float32).copy()
+    a.view(np.uint32)[...] &= np.uint32((0xFFFFFFFF << TICK_ROUNDED[field]) & 0xFFFFFFFF)
+    return a.astype(np.float64)
+
 
 STEP = FixedLayout(
     "trot.Step",

@@ -54,7 +54,7 @@ def synthetic_ticks(seconds: float, seed: int = 0) -> Iterator[Tick]:
         y += 0.3 * math.sin(yaw) / RATE
         stance_fr = math.sin(phase_angle) >= 0
         state = RobotState(
-            t=t,
+            t=t + abs(gauss(0, 2e-5)),  # a hardware-like clock: the state is a little late
             q=q,
             dq=dq,
             tau=tau,

@@ -132,6 +132,20 @@ class FixedLayout:
         self._prefix_pos = np.array(pos, dtype=np.intp)
         self._prefix_val = np.array(val, dtype=np.uint8)
 
+    def mantissa_mask(self, drop: dict[str, int]) -> int:
+        """An int to AND with the little-endian message that clears the lowest ``drop[name]``
+        mantissa bits of every float32 of the named fields (8 bits: relative 3e-5)."""
+        mask = bytearray(b"\xff" * self.size)
+        for name, bits in drop.items():
+            f = next(f for f in self.fields if f.name == name)
+            if f.kind != "float" or not 0 <= bits <= 16:
+                raise ValueError(f"{name}: only float fields, up to 16 bits, can be rounded")
+            word = ((0xFFFFFFFF << bits) & 0xFFFFFFFF).to_bytes(4, "little")
+            start = self.dtype.fields[name][1]
+            for i in range(f.count or 1):
+                mask[start + 4 * i : start + 4 * i + 4] = word
+        return int.from_bytes(mask, "little")
+
     def matches(self, rows: np.ndarray) -> np.ndarray:
         """Which rows (uint8, shape (n, size)) carry exactly this layout's prefix bytes."""
         return np.all(rows[:, self._prefix_pos] == self._prefix_val, axis=1)

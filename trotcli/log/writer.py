@@ -143,6 +143,7 @@ class LogWriter:
         self._add = w.add
         self._tick_pack = TICK.struct.pack
         self._tick_keys = TICK.prefixes
+        self._tick_mask = TICK.mantissa_mask(schemas.TICK_ROUNDED)
         w.flush(wait=True)  # the run's identity is on disk before the first tick
 
     def _metadata(self, robot: Robot, mission_path: str, extra: dict) -> dict[str, str]:
@@ -168,11 +169,10 @@ class LogWriter:
         state: RobotState,
         cmd: JointCommand,
         u: tuple[float, float, float] = _NAN3,
-        track: tuple[float, float, float] = _NAN3,
         track_ref: tuple[float, float, float] = _NAN3,
     ) -> None:
         """Log one control tick: state, command and phases at robot time ``t`` (s), with the
-        command U in use and, on a path, the tracked point's pose and its reference.
+        command U in use and, on a path, the tracked point's reference pose.
 
         Floats are stored as float32 (the wire layout is fixed); ``t`` as float64.
         """
@@ -187,11 +187,12 @@ class LogWriter:
                 k[1], *s.q, k[2], *s.dq, k[3], *s.tau,
                 k[4], *cmd.q, k[5], *cmd.dq, k[6], *cmd.kp, k[7], *cmd.kd, k[8], *cmd.tau,
                 k[9], *s.pos, k[10], *s.quat, k[11], *s.vel, k[12], *s.gyro,
-                k[13], *s.omega_world, k[14], *s.contact, k[15], *cmd.phase,
-                k[16], *u, k[17], *track, k[18], *track_ref,
+                k[13], *s.contact, k[14], *cmd.phase,
+                k[15], *u, k[16], *track_ref, k[17], s.t - t,
             )  # fmt: skip
         except (OverflowError, struct.error):
-            data = _tick_clamped(t, s, cmd, u, track, track_ref)
+            data = _tick_clamped(t, s, cmd, u, track_ref)
+        data = (int.from_bytes(data, "little") & self._tick_mask).to_bytes(TICK.size, "little")
         self._add(self._ch_tick, ns, data)
         self._t_last = t
         # Decimation on a grid of robot time; a clock that jumps back restarts the grid.
@@ -318,7 +319,7 @@ def _clamp(values: Any) -> list[float]:
     return out
 
 
-def _tick_clamped(t: float, s: RobotState, cmd: JointCommand, u, track, track_ref) -> bytes:
+def _tick_clamped(t: float, s: RobotState, cmd: JointCommand, u, track_ref) -> bytes:
     """The slow path for a tick whose floats overflow float32 (a diverging simulation) or
     whose phase codes leave 0..127: clamp rather than lose the tick or crash the run. A
     vector of the wrong length is the caller's bug and raises ValueError."""
@@ -327,9 +328,8 @@ def _tick_clamped(t: float, s: RobotState, cmd: JointCommand, u, track, track_re
         ("cmd.q", cmd.q, 12), ("cmd.dq", cmd.dq, 12), ("cmd.kp", cmd.kp, 12),
         ("cmd.kd", cmd.kd, 12), ("cmd.tau", cmd.tau, 12), ("state.pos", s.pos, 3),
         ("state.quat", s.quat, 4), ("state.vel", s.vel, 3), ("state.gyro", s.gyro, 3),
-        ("state.omega_world", s.omega_world, 3), ("state.contact", s.contact, 4),
-        ("cmd.phase", cmd.phase, 4), ("u", u, 3), ("track", track, 3),
-        ("track_ref", track_ref, 3),
+        ("state.contact", s.contact, 4),
+        ("cmd.phase", cmd.phase, 4), ("u", u, 3), ("track_ref", track_ref, 3),
     ):  # fmt: skip
         if len(values) != n:
             raise ValueError(f"tick(): {name} has {len(values)} values, not {n}")
@@ -341,7 +341,7 @@ def _tick_clamped(t: float, s: RobotState, cmd: JointCommand, u, track, track_re
         k[4], *_clamp(cmd.q), k[5], *_clamp(cmd.dq), k[6], *_clamp(cmd.kp),
         k[7], *_clamp(cmd.kd), k[8], *_clamp(cmd.tau),
         k[9], *_clamp(s.pos), k[10], *_clamp(s.quat), k[11], *_clamp(s.vel),
-        k[12], *_clamp(s.gyro), k[13], *_clamp(s.omega_world),
-        k[14], *(bool(c) for c in s.contact), k[15], *phase,
-        k[16], *_clamp(u), k[17], *_clamp(track), k[18], *_clamp(track_ref),
+        k[12], *_clamp(s.gyro),
+        k[13], *(bool(c) for c in s.contact), k[14], *phase,
+        k[15], *_clamp(u), k[16], *_clamp(track_ref), k[17], *_clamp([s.t - t]),
     )  # fmt: skip

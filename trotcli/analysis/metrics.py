@@ -1,0 +1,168 @@
+"""All of a run's metrics from its arrays, as one nested dict plus a flat namespace.
+
+Pure: arrays in, numbers out. `trot analyze` writes the nested form as JSON (schema
+``trot.analysis/1``, see docs/analysis-json.md) and `trot check` compares the flat names
+(``tracking.x.max``, ``velocity.forward.vx.abs_error``, ...) with a mission's ``expect:``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from trotcli.analysis.tracking import ErrorStats, tracking_errors
+from trotcli.analysis.velocity import segment_results
+from trotcli.mission.velocity import Segment
+
+SCHEMA = "trot.analysis/1"
+AXES = ("vx", "vy", "omega")
+
+
+@dataclass
+class RunData:
+    """What the metrics need, from a run's trace or from its log."""
+
+    t: np.ndarray  # s, mission time of each tick (trotting part)
+    u: np.ndarray  # (n, 3) command in use
+    v_body: np.ndarray  # (n, 3) measured vx, vy (heading frame) and yaw rate
+    X: np.ndarray  # (n, 3) tracked point (NaN for velocity scripts)
+    X_ref: np.ndarray  # (n, 3)
+    xy: np.ndarray  # (n, 2) trunk origin position, m
+    segments: list[Segment] = field(default_factory=list)
+    status: str = "done"
+    events: list[dict] = field(default_factory=list)  # {t, level, kind, text}
+    wall_period: np.ndarray | None = None  # s between ticks on the wall clock (hardware)
+    period: float = 0.002  # s, nominal control period
+    dropped: int = 0  # datagrams dropped (UDP)
+    duration: float = 0.0  # s, mission length
+
+
+def _stats_dict(s: ErrorStats) -> dict:
+    return {k: _num(v) for k, v in s.__dict__.items()}
+
+
+def _num(x: float):
+    return None if x is None or (isinstance(x, float) and not math.isfinite(x)) else float(x)
+
+
+def rise_time(t: np.ndarray, v: np.ndarray, start: float, end: float, v0: float, v1: float):
+    """Time from ``start`` until v first covers 90 % of the change v0 -> v1 (None if never)."""
+    if abs(v1 - v0) < 1e-9:
+        return None
+    w = (t >= start) & (t <= end)
+    if not w.any():
+        return None
+    goal = v0 + 0.9 * (v1 - v0)
+    vv = v[w]
+    hit = vv >= goal if v1 > v0 else vv <= goal
+    return float(t[w][np.argmax(hit)] - start) if hit.any() else None
+
+
+def velocity_metrics(d: RunData) -> dict:
+    out = {"segments": []}
+    results = segment_results(d.segments, d.t, d.v_body, d.xy)
+    prev = (0.0, 0.0, 0.0)
+    drift = 0.0
+    for seg, r in zip(d.segments, results, strict=True):
+        a, b = r.window
+        w = (d.t >= a) & (d.t <= b)
+        entry = {
+            "name": seg.name,
+            "start": seg.start,
+            "duration": seg.duration,
+            "window": [a, b] if w.any() and r.achieved[0] == r.achieved[0] else None,
+            "distance": r.distance,
+        }
+        for i, axis in enumerate(AXES):
+            c, got = r.commanded[i], r.achieved[i]
+            err = got - c
+            rmse = float(np.sqrt(np.mean((d.v_body[w, i] - c) ** 2))) if w.any() else math.nan
+            entry[axis] = {
+                "commanded": c,
+                "achieved": _num(got),
+                "error": _num(err),
+                "abs_error": _num(abs(err)),
+                "rmse": _num(rmse) if got == got else None,
+                "rise_time": rise_time(d.t, d.v_body[:, i], seg.start, seg.end, prev[i], c),
+            }
+        if all(v == 0.0 for v in r.commanded) and r.achieved[0] == r.achieved[0]:
+            drift = max(drift, math.hypot(r.achieved[0], r.achieved[1]))
+        out["segments"].append(entry)
+        prev = r.commanded
+    out["drift"] = drift
+    return out
+
+
+def tracking_metrics(d: RunData) -> dict:
+    errs = tracking_errors(d.t, d.X, d.X_ref)
+    out = {k: _stats_dict(ErrorStats.of(d.t, v)) for k, v in errs.items()}
+    return out
+
+
+def timing_metrics(d: RunData) -> dict:
+    if d.wall_period is None or len(d.wall_period) == 0:
+        return {"source": "simulated (fixed step)", "overruns": 0}
+    p = d.wall_period
+    over = int(np.sum(p > 1.5 * d.period))
+    return {
+        "source": "wall clock",
+        "period_median": float(np.median(p)),
+        "period_mean": float(np.mean(p)),
+        "period_std": float(np.std(p)),
+        "period_p99": float(np.percentile(p, 99)),
+        "period_max": float(np.max(p)),
+        "overruns": over,
+    }
+
+
+def compute(d: RunData) -> dict:
+    """The nested metrics dict (JSON-ready)."""
+    m: dict = {
+        "status": d.status,
+        "fell": int(d.status == "fell"),
+        "mission_time": float(d.t[-1]) if len(d.t) else 0.0,
+        "timing": timing_metrics(d),
+        "safety": {
+            "trips": sum(
+                1
+                for e in d.events
+                if e.get("kind", "").startswith("safety") and e.get("level") in ("warning", "error")
+            ),
+            "events": [e for e in d.events if e.get("kind", "").startswith("safety")],
+        },
+        "dropped_packets": d.dropped,
+    }
+    if d.segments:
+        m["velocity"] = velocity_metrics(d)
+    if len(d.t) and np.isfinite(d.X).any():
+        m["tracking"] = tracking_metrics(d)
+    return m
+
+
+def flatten(m: dict) -> dict[str, float]:
+    """Flat metric names for expectations: tracking.x.max, velocity.<segment>.vx.abs_error..."""
+    flat: dict[str, float] = {
+        "fell": m["fell"],
+        "mission_time": m["mission_time"],
+        "timing.overruns": m["timing"]["overruns"],
+        "safety.trips": m["safety"]["trips"],
+        "dropped_packets": m["dropped_packets"],
+    }
+    for k, v in m["timing"].items():
+        if k.startswith("period_"):
+            flat[f"timing.{k}"] = v
+    for axis, stats in m.get("tracking", {}).items():
+        for stat, v in stats.items():
+            if v is not None:
+                flat[f"tracking.{axis}.{stat}"] = v
+    vel = m.get("velocity")
+    if vel:
+        flat["velocity.drift"] = vel["drift"]
+        for seg in vel["segments"]:
+            for axis in AXES:
+                for stat, v in seg[axis].items():
+                    if v is not None:
+                        flat[f"velocity.{seg['name']}.{axis}.{stat}"] = v
+    return flat
