@@ -8,6 +8,7 @@ import re
 from pathlib import Path
 
 from trotcli.log.writer import LogWriter
+from trotcli.mission.feasibility import make_tracker
 
 
 def log_path(out_dir: Path, mission_name: str, now: dt.datetime | None = None) -> Path:
@@ -34,6 +35,9 @@ def run_config(mission, t_zero: float) -> dict:
     if mission.tracker is not None:
         m["tracker"] = dataclasses.asdict(mission.tracker)
         m["frame"] = mission.frame
+        # tracked point from the trunk origin (body frame), to rebuild X from pos and yaw
+        tr = make_tracker(mission)
+        m["tracked_point"] = [tr.ox, tr.oy]
     return {"robot": dataclasses.asdict(mission.robot), "mission": m}
 
 

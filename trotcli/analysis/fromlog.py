@@ -1,0 +1,83 @@
+"""Turn a log (trotcli.log.LogData) into the arrays the metrics take."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from trotcli.analysis.metrics import RunData
+from trotcli.mission.velocity import Segment
+
+
+def yaw_from_quat(q: np.ndarray) -> np.ndarray:
+    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def status_of(events, truncated: bool) -> str:
+    kinds = {e.kind for e in events}
+    if "fall" in kinds:
+        return "fell"
+    if "abort" in kinds:
+        return "aborted"
+    if "end" in kinds:
+        return "done"
+    return "incomplete" if truncated else "unknown"
+
+
+def run_data(d) -> RunData:
+    """RunData of a log: the mission-time part (t >= 0) of its ticks."""
+    cfg = d.config.get("mission", {})
+    t_zero = float(cfg.get("t_zero", 0.0))
+    tk = d.ticks
+    sel = tk.t >= t_zero - 1e-9
+    t = tk.t[sel] - t_zero
+    quat, pos = tk.quat[sel], tk.pos[sel]
+    yaw = yaw_from_quat(quat)
+    c, s = np.cos(yaw), np.sin(yaw)
+    vel = tk.vel[sel]
+    w, x, y, z = quat.T
+    # world z of the body angular velocity: third row of R(quat) times the gyro
+    r2 = np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=1)
+    omega = np.sum(r2 * tk.gyro[sel], axis=1)
+    v_body = np.stack([c * vel[:, 0] + s * vel[:, 1], -s * vel[:, 0] + c * vel[:, 1], omega], 1)
+    if "tracked_point" in cfg:
+        ox, oy = cfg["tracked_point"]
+        X = np.stack([pos[:, 0] + c * ox - s * oy, pos[:, 1] + s * ox + c * oy, yaw], axis=1)
+    else:
+        X = np.full((len(t), 3), np.nan)
+    segments = [
+        Segment(**{k: (tuple(v) if k == "u" else v) for k, v in seg.items()})
+        for seg in cfg.get("segments", [])
+    ]
+    events = [
+        {"t": e.t - t_zero, "level": e.level, "text": e.text, "kind": e.kind} for e in d.events
+    ]
+    backend = d.metadata.get("backend", "sim")
+    period = 1.0 / float(d.config.get("robot", {}).get("controller", {}).get("rate", 500.0))
+    wall = None
+    if backend != "sim" and len(t) > 1:
+        wall = np.diff(tk.t[sel] + tk.t_lag[sel])
+    dropped = 0
+    for e in d.events:
+        if e.kind == "backend_stats":
+            try:
+                dropped = int(json.loads(e.text.split(":", 1)[1]).get("dropped", 0))
+            except (ValueError, IndexError, AttributeError):
+                pass
+    return RunData(
+        t=t,
+        u=tk.u[sel],
+        v_body=v_body,
+        X=X,
+        X_ref=tk.track_ref[sel],
+        xy=pos[:, :2],
+        segments=segments,
+        status=status_of(d.events, d.truncated),
+        events=events,
+        wall_period=wall,
+        period=period,
+        dropped=dropped,
+        duration=float(cfg.get("duration", 0.0)),
+    )

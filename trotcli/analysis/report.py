@@ -1,0 +1,153 @@
+"""Terminal tables of a run's metrics (the dicts of trotcli.analysis.metrics)."""
+
+from __future__ import annotations
+
+AXIS_LABEL = {
+    "x": "x (m)",
+    "y": "y (m)",
+    "yaw": "yaw (rad)",
+    "cross": "cross-track (m)",
+    "along": "along-track (m)",
+}
+
+
+def format_table(headers: list[str], rows: list[list[str]]) -> str:
+    """A plain-text table: first column left-aligned, the others right-aligned."""
+    widths = [max([len(h)] + [len(r[i]) for r in rows]) for i, h in enumerate(headers)]
+
+    def line(cells):
+        first = cells[0].ljust(widths[0])
+        rest = [c.rjust(w) for c, w in zip(cells[1:], widths[1:], strict=True)]
+        return "  ".join([first, *rest]).rstrip()
+
+    sep = "  ".join("-" * w for w in widths)
+    return "\n".join([line(headers), sep, *(line(r) for r in rows)])
+
+
+def f(x, nd: int = 3, sign: bool = True) -> str:
+    if x is None or x != x:
+        return "-"
+    return f"{x:+.{nd}f}" if sign else f"{x:.{nd}f}"
+
+
+def velocity_table(vel: dict, detail: bool = False) -> str:
+    rows = []
+    for seg in vel["segments"]:
+        row = [seg["name"], f"{seg['duration']:.1f}"]
+        for axis in ("vx", "vy", "omega"):
+            a = seg[axis]
+            row += [f(a["commanded"], 2), f(a["achieved"])]
+            if detail:
+                row += [f(a["rmse"], 3, False), f(a["rise_time"], 2, False)]
+        row.append(f"{seg['distance']:.2f}")
+        rows.append(row)
+    headers = ["segment", "dur s"]
+    for axis in ("vx", "vy", "w"):
+        headers += [f"{axis} cmd", f"{axis} got"]
+        if detail:
+            headers += [f"{axis} rmse", f"{axis} rise s"]
+    headers.append("dist m")
+    return format_table(headers, rows)
+
+
+def tracking_table(tracking: dict) -> str:
+    rows = []
+    for key, label in AXIS_LABEL.items():
+        st = tracking[key]
+        rows.append(
+            [
+                label,
+                f(st["rms"], 4, False),
+                f(st["max"], 4, False),
+                f(st["t_max"], 1, False),
+                f(st["p95"], 4, False),
+                f(st["mean"], 4),
+                f(st["std"], 4, False),
+            ]
+        )
+    return format_table(["error", "rms", "max |e|", "at t s", "p95 |e|", "mean", "std"], rows)
+
+
+def format_metrics(m: dict, *, detail: bool = False) -> str:
+    """The body of a run's report: velocity segments and/or tracking errors, then health."""
+    parts = []
+    if "velocity" in m:
+        parts += [
+            "steady state (second half of each held segment), body frame:",
+            velocity_table(m["velocity"], detail),
+            f"drift under a zero command: {m['velocity']['drift']:.3f} m/s",
+        ]
+    if "tracking" in m:
+        if parts:
+            parts.append("")
+        parts += [
+            "tracking error of the tracked point, reference minus actual, whole mission:",
+            tracking_table(m["tracking"]),
+        ]
+    if detail:
+        tm = m["timing"]
+        line = f"control loop: {tm['source']}, {tm['overruns']} overruns"
+        if "period_median" in tm:
+            line += (
+                f"; period median {tm['period_median'] * 1e3:.3f} ms, p99 "
+                f"{tm['period_p99'] * 1e3:.3f} ms, max {tm['period_max'] * 1e3:.3f} ms"
+            )
+        parts += [
+            "",
+            line,
+            f"falls: {m['fell']}; safety trips: {m['safety']['trips']}; "
+            f"dropped packets: {m['dropped_packets']}",
+        ]
+        for e in m["safety"]["events"]:
+            parts.append(f"  t = {e['t']:.3f} s  {e['level']}: {e['text']}")
+    return "\n".join(parts)
+
+
+def comparison_table(rows: list[tuple[str, dict]]) -> str:
+    """One row per log: the headline numbers side by side."""
+    out = []
+    for name, m in rows:
+        tr = m.get("tracking", {})
+        vel = m.get("velocity")
+        worst_v = None
+        if vel:
+            errs = [
+                abs(s[a]["error"])
+                for s in vel["segments"]
+                for a in ("vx", "vy", "omega")
+                if s[a]["error"] is not None
+            ]
+            worst_v = max(errs) if errs else None
+        out.append(
+            [
+                name,
+                m["status"],
+                f"{m['mission_time']:.1f}",
+                f(tr.get("x", {}).get("rms"), 4, False),
+                f(tr.get("x", {}).get("max"), 4, False),
+                f(tr.get("y", {}).get("rms"), 4, False),
+                f(tr.get("y", {}).get("max"), 4, False),
+                f(tr.get("yaw", {}).get("max"), 4, False),
+                f(tr.get("cross", {}).get("max"), 4, False),
+                f(worst_v, 3, False),
+                f(vel["drift"] if vel else None, 3, False),
+                str(m["timing"]["overruns"]),
+                str(m["safety"]["trips"]),
+            ]
+        )
+    headers = [
+        "log",
+        "status",
+        "t s",
+        "x rms",
+        "x max",
+        "y rms",
+        "y max",
+        "yaw max",
+        "cross max",
+        "worst |dv|",
+        "drift",
+        "overruns",
+        "trips",
+    ]
+    return format_table(headers, out)

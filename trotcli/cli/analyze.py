@@ -1,0 +1,103 @@
+"""`trot analyze LOG...`: tracking and velocity errors, loop health; table, JSON, plot."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import click
+
+from trotcli.analysis.fromlog import run_data
+from trotcli.analysis.metrics import SCHEMA, compute
+from trotcli.analysis.report import comparison_table, format_metrics
+from trotcli.cli.common import EXIT_BAD_INPUT
+from trotcli.log import LogError, read_log
+
+
+def analyze_logs(paths):
+    """[(path, LogData, RunData, metrics)] for each log; LogError for a bad one."""
+    out = []
+    for p in paths:
+        d = read_log(p)
+        rd = run_data(d)
+        out.append((p, d, rd, compute(rd)))
+    return out
+
+
+def json_document(results) -> dict:
+    logs = []
+    for p, d, rd, m in results:
+        logs.append(
+            {
+                "log": str(p),
+                "truncated": d.truncated,
+                "mission": {
+                    "name": d.metadata.get("mission", d.mission_name),
+                    "kind": d.metadata.get("kind", ""),
+                    "duration": rd.duration,
+                },
+                "backend": d.metadata.get("backend", ""),
+                "seed": d.metadata.get("seed", ""),
+                "start_time": d.metadata.get("start_time", ""),
+                "trotcli_version": d.metadata.get("trotcli_version", ""),
+                "metrics": m,
+            }
+        )
+    return {"schema": SCHEMA, "logs": logs}
+
+
+@click.command("analyze")
+@click.argument("logs", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.option(
+    "--json",
+    "json_out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Write all metrics as JSON (schema trot.analysis/1, docs/analysis-json.md).",
+)
+@click.option(
+    "--plot",
+    "plot_out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Write a PNG: top view, tracking errors, command vs measured velocity.",
+)
+def analyze_cmd(logs: tuple[Path, ...], json_out: Path | None, plot_out: Path | None) -> None:
+    """Report tracking errors, velocity following and loop health of LOGS (.mcap).
+
+    One log: its full report. Several: one comparison table, a row per log. Reads logs
+    cut short by a crash too (marked truncated). Never prompts.
+    """
+    try:
+        results = analyze_logs(logs)
+    except LogError as exc:
+        click.echo(f"trot: error: {exc}", err=True)
+        raise SystemExit(EXIT_BAD_INPUT) from None
+    for p, d, rd, m in results:
+        if len(results) == 1:
+            name = d.metadata.get("mission", d.mission_name)
+            trunc = (
+                " (truncated: the run was killed; recover it with trot recover)"
+                if (d.truncated)
+                else ""
+            )
+            click.echo(
+                f"{p}: mission {name}, {d.metadata.get('backend', '?')}, {m['status']}, "
+                f"{m['mission_time']:.1f} s of {rd.duration:.1f} s{trunc}"
+            )
+            click.echo("")
+            click.echo(format_metrics(m, detail=True))
+    if len(results) > 1:
+        click.echo(comparison_table([(p.name, m) for p, _, _, m in results]))
+    if json_out is not None:
+        json_out.write_text(
+            json.dumps(json_document(results), indent=2, allow_nan=False, default=_none)
+        )
+        click.echo(f"json: {json_out}")
+    if plot_out is not None:
+        from trotcli.analysis.plot import plot_runs
+
+        plot_runs([(p.stem, rd) for p, _, rd, _ in results], plot_out)
+        click.echo(f"plot: {plot_out}")
+
+
+def _none(x):
+    return None
