@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 
 import numpy as np
@@ -62,10 +63,8 @@ def run_data(d) -> RunData:
     dropped = 0
     for e in d.events:
         if e.kind == "backend_stats":
-            try:
+            with contextlib.suppress(ValueError, IndexError, AttributeError):
                 dropped = int(json.loads(e.text.split(":", 1)[1]).get("dropped", 0))
-            except (ValueError, IndexError, AttributeError):
-                pass
     return RunData(
         t=t,
         u=tk.u[sel],

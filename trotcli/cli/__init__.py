@@ -5,8 +5,8 @@ from __future__ import annotations
 import click
 
 from trotcli import __version__
-from trotcli.cli.common import TrotGroup
 from trotcli.cli.analyze import analyze_cmd
+from trotcli.cli.common import TrotGroup
 from trotcli.cli.run import run_cmd
 from trotcli.cli.validate import validate_cmd
 
