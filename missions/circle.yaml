@@ -5,3 +5,8 @@ robot: a1
 curve: {type: circle, center: [0, 1.5], radius: 1.5, period: 40, direction: ccw}
 yaw: tangent
 tracker: {K: 3, c: [0.05, 0]}
+expect:
+  fell: 0
+  tracking.x.max: 0.025
+  tracking.y.max: 0.025
+  tracking.yaw.max: 0.025

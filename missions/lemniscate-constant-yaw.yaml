@@ -9,3 +9,9 @@ curve: {type: lemniscate, center: [-2, 0], size: 2, period: 90}
 yaw: 1.5707963267948966
 frame: world
 tracker: {K: 3, c: [0.05, 0]}
+expect:           # half the paper's band (±0.025 m), whole mission
+  fell: 0
+  tracking.x.max: 0.0125
+  tracking.y.max: 0.0125
+  tracking.x.rms: 0.005
+  tracking.y.rms: 0.006

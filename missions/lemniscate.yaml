@@ -8,3 +8,10 @@ curve: {type: lemniscate, center: [-2, 0], size: 2, period: 90}
 yaw: tangent
 frame: world
 tracker: {K: 3, c: [0.05, 0]}
+expect:           # half the paper's band (±0.05), whole mission
+  fell: 0
+  tracking.x.max: 0.025
+  tracking.y.max: 0.025
+  tracking.yaw.max: 0.025
+  tracking.x.rms: 0.005
+  tracking.y.rms: 0.005

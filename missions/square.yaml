@@ -13,3 +13,7 @@ waypoints:
 speed: 0.3
 yaw: tangent
 tracker: {K: 3, c: [0.05, 0]}
+expect:           # the waypoint issue: cross-track within 5 cm, no fall
+  fell: 0
+  tracking.cross.max: 0.05
+  tracking.cross.rms: 0.01

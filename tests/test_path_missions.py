@@ -1,47 +1,42 @@
-"""The shipped path missions, run headless, meet the tracking bounds the README reports."""
+"""The shipped path missions meet their own `expect:` blocks, run through `trot check`."""
 
 from pathlib import Path
 
-import numpy as np
 import pytest
 
-from trotcli.analysis.tracking import tracking_stats
-from trotcli.backends.pybullet_sim import PyBulletBackend
+from trotcli.check import check_one, junit_xml
 from trotcli.mission import load_mission
-from trotcli.runner import DONE, run
 
 MISSIONS = Path(__file__).resolve().parents[1] / "missions"
+PATHS = sorted(p for p in MISSIONS.glob("*.yaml") if "kind: velocity" not in p.read_text())
 
-# max |error| over the whole mission: x (m), y (m), yaw (rad), cross-track (m)
-BOUNDS = {
-    "lemniscate": (0.025, 0.025, 0.025, None),  # half the paper's band (varying yaw)
-    "lemniscate-constant-yaw": (0.0125, 0.0125, None, None),  # half the paper's band
-    "lemniscate-fast": (0.05, 0.05, 0.05, None),  # the paper's band, t_f = 60 s
-    "lemniscate-fast-constant-yaw": (0.05, 0.05, 0.05, None),
-    "square": (None, None, None, 0.05),
-    "circle": (0.025, 0.025, 0.025, None),
-    "line": (0.025, 0.025, 0.025, None),
+# The waypoint issue's bounds (max |error| over the whole mission); each mission's expect:
+# must be at least this strict.
+REQUIRED = {
+    "lemniscate": {"tracking.x.max": 0.025, "tracking.y.max": 0.025, "tracking.yaw.max": 0.025},
+    "lemniscate-constant-yaw": {"tracking.x.max": 0.0125, "tracking.y.max": 0.0125},
+    "lemniscate-fast": {"tracking.x.max": 0.05, "tracking.y.max": 0.05},
+    "lemniscate-fast-constant-yaw": {"tracking.x.max": 0.05, "tracking.y.max": 0.05},
+    "square": {"tracking.cross.max": 0.05, "fell": 0},
 }
 
 
-def test_every_path_mission_has_bounds():
-    shipped = {p.stem for p in MISSIONS.glob("*.yaml") if "kind: velocity" not in p.read_text()}
-    assert shipped == set(BOUNDS)
+@pytest.mark.parametrize("path", PATHS, ids=lambda p: p.stem)
+def test_expectations_are_at_least_the_issue_s_bounds(path):
+    m = load_mission(path)
+    have = {e.metric: e.hi for e in m.expect}
+    assert "fell" in have
+    for metric, bound in REQUIRED.get(path.stem, {}).items():
+        assert metric in have and have[metric] <= bound, (path.stem, metric)
 
 
-@pytest.mark.parametrize("name", sorted(BOUNDS))
-def test_path_mission_is_tracked_within_bounds(name):
-    m = load_mission(MISSIONS / f"{name}.yaml")
-    be = PyBulletBackend(m.robot)
-    try:
-        res = run(m, be)
-    finally:
-        be.close()
-    assert res.status == DONE, res.reason
-    tr = res.trace
-    assert tr.t[-1] == pytest.approx(m.duration, abs=0.01)
-    stats = tracking_stats(tr.t, tr.X, tr.X_ref)
-    for key, bound in zip(("x", "y", "yaw", "cross"), BOUNDS[name], strict=True):
-        if bound is not None:
-            assert stats[key].max <= bound, f"{name}: max |e_{key}| = {stats[key].max:.4f}"
-    assert np.isfinite(tr.X).all()
+@pytest.mark.parametrize("path", PATHS, ids=lambda p: p.stem)
+def test_path_mission_passes_trot_check(path, tmp_path):
+    r = check_one(str(path), str(tmp_path))
+    failed = [f"{e.metric} = {v}" for e, v, ok in r.checks if not ok]
+    assert r.status == "done", r.error
+    assert not failed, failed
+    assert len(r.checks) >= 2
+    assert Path(r.log).is_file()
+    xml = junit_xml([r])
+    assert xml.count("<testcase") == len(r.checks) + 1 and "<failure" not in xml

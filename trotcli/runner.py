@@ -18,8 +18,9 @@ from trotcli.control.types import RobotState
 from trotcli.geometry import rpy, yaw_of
 from trotcli.mission import Mission
 from trotcli.mission.feasibility import make_tracker
+from trotcli.safety import Safety, SafetyConfig
 
-DONE, FELL, ABORTED = "done", "fell", "aborted"
+DONE, FELL, ABORTED, TRIPPED = "done", "fell", "aborted", "tripped"
 _NAN3 = (nan, nan, nan)
 
 
@@ -182,10 +183,17 @@ def run(
     progress=None,
     stop: StopFlag | None = None,
     log=None,
+    safety: SafetyConfig | None = None,
 ) -> RunResult:
-    """Run a mission to its end, a fall, or a stop request. Never raises for a fall."""
+    """Run a mission to its end, a fall, a safety trip or a stop request.
+
+    Every joint command goes through the safety layer. A stop request or a trip ends the
+    mission the way hardware needs it ended: damping until the layer is done (about 1 s), the
+    log recording why. Never raises for a fall.
+    """
     robot = mission.robot
     ctrl = Controller(robot)
+    guard = Safety(robot, safety)
     commander = commander or make_commander(mission)
     log = log if log is not None else _NoLog()
     dt = robot.controller.dt
@@ -198,8 +206,12 @@ def run(
     events = []
 
     def event(t: float, level: str, text: str, kind: str) -> None:
-        events.append({"t": t, "level": level, "text": text, "kind": kind})
+        events.append({"t": t - t_zero, "level": level, "text": text, "kind": kind})
         log.event(t, level, text, kind)
+
+    def safety_events() -> None:
+        for e in guard.pop_events():
+            event(e.t, e.level, f"safety: {e.reason}", f"safety.{e.kind}")
 
     if mission.reference is not None:
         log.reference_path([(r[1], r[2], 0.0) for r in mission.reference.sample(0.1)])
@@ -211,9 +223,19 @@ def run(
     every = max(1, int(round(0.1 / dt)))  # progress at 10 Hz of robot time
     mode = ""
     k = -1
-    for k in range(n_ticks):
+    ending = False  # damping out a stop or a trip: the mission is over
+    k_end = n_ticks + 1  # one more pass to close the mission (see the top of the loop)
+    k = 0
+    while k < k_end:
         t = k * dt
         tm = t - t_zero
+        if k == n_ticks and not ending:
+            event(t, "info", f"mission {mission.name} done", "end")
+            if backend.name == "sim":
+                break
+            ending = True  # a robot is not left holding the last command: damp it down
+            guard.request_stop(t, "mission done")
+            k_end = k + int(round(3.0 / dt))
         trotting = t >= t_trot0
         if trotting and mode != "trot":
             commander.begin(state)
@@ -224,14 +246,15 @@ def run(
                     f"trotting: {commander.lead_in:g} s lead-in on the first pose",
                     "phase",
                 )
-        u = commander.command(tm, state) if trotting else zero
-        cmd = ctrl.tick(t, state, u)
+        u = commander.command(tm, state) if trotting and not ending else zero
+        wish = ctrl.tick(t, state, u)
+        cmd = guard.filter(t, wish, state, backend.state_age)
         if ctrl.mode != mode:
             mode = ctrl.mode
             event(t, "info", f"controller: {mode}", "phase")
         yaw = yaw_of(state.quat)
         v = body_velocity(state, yaw)
-        if tm >= 0.0:  # the state this tick acted on, as logged
+        if tm >= 0.0 and not ending:  # the state this tick acted on, as logged
             X, X_ref = commander.track(tm, state)
             log.tick(t, state, cmd, ctrl.u, X_ref)
             ts.append(tm)
@@ -247,22 +270,34 @@ def run(
             commander.update = None
             log.step(t, upd[1], v, upd[3], upd[2], upd[4])
         state = backend.step(cmd)
-        if trotting:
+        k += 1
+        safety_events()
+        if progress is not None and k % every == 0:
+            progress(max(0.0, tm), mission.duration)
+        if ending:
+            if guard.done:
+                break
+            continue
+        if trotting and backend.name == "sim":
             why = fall_reason(state, robot.fall_height, robot.fall_tilt)
-            if why:
+            if why:  # in simulation a fall ends the run at once: there is nothing to save
                 status, reason = FELL, f"the robot fell at t = {tm:.2f} s: {why}"
                 event(t + dt, "error", reason, "fall")
                 break
-        if stop:
+        if guard.tripped:
+            status, reason = TRIPPED, f"safety trip at t = {tm:.2f} s: {guard.fault.reason}"
+            event(t + dt, "error", reason, "abort")
+        elif stop:
             status, reason = ABORTED, f"stopped at t = {tm:.2f} s: {stop.reason}"
             event(t + dt, "warning", reason, "abort")
-            break
-        if progress is not None and k % every == 0:
-            progress(max(0.0, tm), mission.duration)
-    else:
-        event(n_ticks * dt, "info", f"mission {mission.name} done", "end")
+        else:
+            continue
+        ending = True
+        guard.request_stop(t + dt, reason)
+        k_end = k + int(round(3.0 / dt))  # the layer damps ~1 s; never hang here
+    safety_events()
     if progress is not None:
-        progress(min(max(0.0, (k + 1) * dt - t_zero), mission.duration), mission.duration)
+        progress(min(max(0.0, k * dt - t_zero), mission.duration), mission.duration)
 
     def arr(rows):
         return np.asarray(rows, dtype=float).reshape(-1, 3)
@@ -270,4 +305,4 @@ def run(
     trace = Trace(np.asarray(ts, dtype=float), arr(us), arr(vs), arr(poses), arr(xs), arr(refs))
     t_reached = float(trace.t[-1]) if len(trace.t) else 0.0
     wall = time.perf_counter() - wall0
-    return RunResult(status, reason, t_reached, (k + 1) * dt, wall, trace, events)
+    return RunResult(status, reason, t_reached, k * dt, wall, trace, events)

@@ -68,6 +68,7 @@ class PyBulletBackend:
     """Simulated A1. `reset()` spawns it, `step(cmd)` advances one control period."""
 
     name = "sim"
+    state_age = 0.0  # s: the simulator's state is always the current one
 
     def __init__(self, robot: Robot, *, gui: bool = False, realtime: bool = False, seed: int = 0):
         self.robot = robot
@@ -201,6 +202,9 @@ class PyBulletBackend:
             contact=tuple(contact),
             omega_world=tuple(w_w),
         )
+
+    def stats(self) -> dict:
+        return {"physics_steps": self._k}
 
     def close(self) -> None:
         with contextlib.suppress(pybullet.error):

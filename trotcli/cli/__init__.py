@@ -6,6 +6,7 @@ import click
 
 from trotcli import __version__
 from trotcli.cli.analyze import analyze_cmd
+from trotcli.cli.check import check_cmd
 from trotcli.cli.common import TrotGroup
 from trotcli.cli.run import run_cmd
 from trotcli.cli.validate import validate_cmd
@@ -23,3 +24,4 @@ def main() -> None:
 main.add_command(run_cmd)
 main.add_command(validate_cmd)
 main.add_command(analyze_cmd)
+main.add_command(check_cmd)

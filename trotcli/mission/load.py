@@ -18,9 +18,10 @@ see README "Missions". Every problem is an InputError naming the file, the line 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
+from trotcli.mission.expect import Expectation, parse_expect
 from trotcli.mission.feasibility import check_feasible
 from trotcli.mission.references import (
     Circle,
@@ -60,6 +61,7 @@ class Mission:
     reference: Reference | None = None
     tracker: TrackerConfig | None = None
     frame: str = "world"
+    expect: list[Expectation] = field(default_factory=list)
 
     @property
     def duration(self) -> float:
@@ -96,6 +98,9 @@ def load_mission(path: str | Path) -> Mission:
         mission.tracker = _tracker(top, robot)
         mission.reference = _reference(top, robot, kind)
         check_feasible(mission, top)
+    if top.has("expect"):
+        segs = [s.name for s in mission.script.segments] if mission.script else []
+        mission.expect = parse_expect(top.section("expect"), kind, segs)
     top.done()
     return mission
 

@@ -240,7 +240,7 @@ class Reference:
     def __init__(self, path: Path, yaw: Yaw, soft_start: float = 0.0):
         self.path = path
         self.yaw = yaw
-        self.ramp = min(soft_start, 0.5 * path.duration)
+        self.ramp = min(soft_start, path.duration)  # both ramps fit: each eats half its length
         # each ramp's integral of the rest-to-rest speed profile is half its length
         self.duration = path.duration + self.ramp
         self.transform = (0.0, 0.0, 0.0)  # (x, y, θ): path frame -> world

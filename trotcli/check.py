@@ -1,0 +1,112 @@
+"""`trot check`: run missions on the simulator and hold their metrics to their `expect:`."""
+
+from __future__ import annotations
+
+import datetime as dt
+import xml.etree.ElementTree as ET
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from trotcli.analysis.fromlog import run_data
+from trotcli.analysis.metrics import compute, flatten
+from trotcli.log import read_log
+from trotcli.log.runlog import log_path, open_run_log
+from trotcli.mission import load_mission
+from trotcli.mission.expect import Expectation
+from trotcli.runner import mission_t_zero, run
+
+
+@dataclass
+class CheckResult:
+    path: str
+    name: str
+    status: str  # the run's: done, fell, aborted, tripped; or "error"
+    log: str
+    wall: float  # s
+    checks: list[tuple[Expectation, float | None, bool]] = field(default_factory=list)
+    error: str = ""
+
+    @property
+    def passed(self) -> bool:
+        return self.status == "done" and all(ok for _, _, ok in self.checks)
+
+
+def check_one(path: str, out_dir: str, seed: int = 0) -> CheckResult:
+    """Run one mission headless with a log, then compare the log's metrics with expect:."""
+    from trotcli.backends.pybullet_sim import PyBulletBackend
+
+    m = load_mission(path)
+    lp = log_path(Path(out_dir), m.name)
+    be = PyBulletBackend(m.robot, seed=seed)
+    log = open_run_log(lp, m, t_zero=mission_t_zero(m), backend="sim", seed=seed, check="1")
+    res = None
+    try:
+        res = run(m, be, log=log)
+    except Exception as exc:  # a crash is a failed check, reported, not a dead worker
+        return CheckResult(
+            path, m.name, "error", str(lp), 0.0, error=f"{type(exc).__name__}: {exc}"
+        )
+    finally:
+        be.close()
+        log.close(res.reason or res.status if res is not None else "crashed")
+    flat = flatten(compute(run_data(read_log(lp))))
+    checks = [(e, flat.get(e.metric), e.check(flat.get(e.metric))) for e in m.expect]
+    return CheckResult(path, m.name, res.status, str(lp), res.wall, checks, res.reason)
+
+
+def check_all(
+    paths: list[str], out_dir: Path, jobs: int = 1, seed: int = 0, on_result=None
+) -> list[CheckResult]:
+    """Check every mission, in ``jobs`` processes; results in the order of ``paths``."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    if jobs <= 1:
+        results = []
+        for p in paths:
+            r = check_one(p, str(out_dir), seed)
+            if on_result:
+                on_result(r)
+            results.append(r)
+        return results
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        futures = [pool.submit(check_one, p, str(out_dir), seed) for p in paths]
+        results = []
+        for f in futures:
+            r = f.result()
+            if on_result:
+                on_result(r)
+            results.append(r)
+        return results
+
+
+def default_out(base: Path) -> Path:
+    return base / f"check-{dt.datetime.now():%Y%m%d-%H%M%S}"
+
+
+def junit_xml(results: list[CheckResult]) -> str:
+    """JUnit XML: a test suite of missions, one test case per mission and threshold."""
+    root = ET.Element("testsuites")
+    suite = ET.SubElement(root, "testsuite", name="trot check")
+    n = fails = 0
+    for r in results:
+        cases = [("completes", r.status == "done", f"status {r.status}: {r.error}")]
+        for e, value, ok in r.checks:
+            got = "missing" if value is None else f"{value:.6g}"
+            cases.append((e.describe(), ok, f"{e.metric} = {got}, expected {e.describe()}"))
+        for label, ok, msg in cases:
+            n += 1
+            wall = r.wall if label == "completes" else 0.0
+            case = ET.SubElement(
+                suite, "testcase", classname=f"trot.{r.name}", name=label, time=f"{wall:.3f}"
+            )
+            if not ok:
+                fails += 1
+                ET.SubElement(case, "failure", message=msg).text = f"{msg}\nlog: {r.log}"
+            ET.SubElement(case, "system-out").text = f"log: {r.log}"
+    for el in (root, suite):
+        el.set("tests", str(n))
+        el.set("failures", str(fails))
+    suite.set("errors", "0")
+    suite.set("time", f"{sum(r.wall for r in results):.3f}")
+    ET.indent(root)
+    return '<?xml version="1.0" encoding="utf-8"?>\n' + ET.tostring(root, encoding="unicode")

@@ -1,0 +1,82 @@
+"""`trot check MISSION...`: missions with expectations as CI pass/fail."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from trotcli.analysis.report import format_table
+from trotcli.check import check_all, default_out, junit_xml
+from trotcli.cli.common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
+from trotcli.mission import load_mission
+from trotcli.yamlfile import InputError
+
+
+@click.command("check")
+@click.argument(
+    "missions", nargs=-1, required=True, type=click.Path(dir_okay=False, path_type=Path)
+)
+@click.option(
+    "--junit",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Write JUnit XML: one test case per mission and threshold.",
+)
+@click.option(
+    "--jobs",
+    "-j",
+    type=click.IntRange(1, 64),
+    default=1,
+    show_default=True,
+    help="Missions run in parallel processes.",
+)
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=None,
+    help="Folder for the logs (kept as artefacts) [default: logs/check-TIME].",
+)
+@click.option("--seed", type=int, default=0, show_default=True)
+def check_cmd(
+    missions: tuple[Path, ...], junit: Path | None, jobs: int, out: Path | None, seed: int
+) -> None:
+    """Run MISSIONS on the simulator and compare their metrics with their `expect:` blocks.
+
+    Prints a pass/fail table. Exit 0 if every mission completes and meets every threshold,
+    1 if any fails, 2 for bad input (checked for all missions before any runs).
+    """
+    bad = 0
+    for p in missions:  # every file is checked before anything runs
+        try:
+            load_mission(p)
+        except InputError as exc:
+            click.echo(f"trot: error: {exc}", err=True)
+            bad += 1
+    if bad:
+        raise SystemExit(EXIT_BAD_INPUT)
+    out = out or default_out(Path("logs"))
+
+    def show(r) -> None:
+        mark = "PASS" if r.passed else "FAIL"
+        click.echo(
+            f"{mark}  {r.name}  ({r.status}, {len(r.checks)} thresholds, {r.wall:.1f} s)", err=True
+        )
+
+    results = check_all([str(p) for p in missions], out, jobs, seed, on_result=show)
+    rows = []
+    for r in results:
+        rows.append(
+            [r.name, "completes", r.status, "done", "PASS" if r.status == "done" else "FAIL"]
+        )
+        for e, value, ok in r.checks:
+            got = "missing" if value is None else f"{value:.4g}"
+            bound = e.describe().replace(e.metric, "x")
+            rows.append([r.name, e.metric, got, bound, "PASS" if ok else "FAIL"])
+    click.echo(format_table(["mission", "check", "value", "expected", "result"], rows))
+    passed = sum(r.passed for r in results)
+    click.echo(f"{passed}/{len(results)} missions passed; logs in {out}")
+    if junit is not None:
+        junit.parent.mkdir(parents=True, exist_ok=True)
+        junit.write_text(junit_xml(results))
+        click.echo(f"junit: {junit}")
+    raise SystemExit(EXIT_OK if passed == len(results) else EXIT_FAILED)

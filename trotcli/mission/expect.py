@@ -1,0 +1,107 @@
+"""A mission's `expect:` block: thresholds on the metrics `trot analyze` reports.
+
+    expect:
+      tracking.x.max: 0.025          # a number: the metric must be <= it
+      tracking.yaw.rms: {max: 0.01}  # the same, spelled out
+      velocity.forward.vx.achieved: {min: 0.45, max: 0.55}
+      fell: 0
+
+Names are the flat metric names of `trot analyze --json` (docs/analysis-json.md): checked at
+load time, so a typo is a bad-input error naming its line, not a silently passing check.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+from trotcli.yamlfile import Section
+
+TRACK_AXES = ("x", "y", "yaw", "cross", "along")
+TRACK_STATS = ("rms", "mean", "median", "std", "p95", "max", "t_max")
+VEL_AXES = ("vx", "vy", "omega")
+VEL_STATS = ("commanded", "achieved", "error", "abs_error", "rmse", "rise_time")
+PLAIN = (
+    "fell",
+    "mission_time",
+    "timing.overruns",
+    "safety.trips",
+    "dropped_packets",
+    "timing.period_median",
+    "timing.period_p99",
+    "timing.period_max",
+)
+
+
+@dataclass(frozen=True)
+class Expectation:
+    metric: str
+    lo: float | None  # the metric must be >= lo
+    hi: float | None  # and <= hi
+    line: int = 0
+
+    def check(self, value: float | None) -> bool:
+        if value is None or value != value:
+            return False
+        return (self.lo is None or value >= self.lo) and (self.hi is None or value <= self.hi)
+
+    def describe(self) -> str:
+        if self.lo is not None and self.hi is not None:
+            return f"{self.lo:g} <= {self.metric} <= {self.hi:g}"
+        if self.lo is not None:
+            return f"{self.metric} >= {self.lo:g}"
+        return f"{self.metric} <= {self.hi:g}"
+
+
+def known_metric(name: str, kind: str, segments: list[str]) -> str:
+    """'' if ``name`` is a metric this mission will have, else why not."""
+    if name in PLAIN:
+        return ""
+    if name.startswith("tracking."):
+        if kind == "velocity":
+            return "a velocity script has no tracking metrics"
+        m = re.fullmatch(r"tracking\.([a-z_]+)\.([a-z_0-9]+)", name)
+        if m and m.group(1) in TRACK_AXES and m.group(2) in TRACK_STATS:
+            return ""
+        return f"tracking metrics are tracking.<{'|'.join(TRACK_AXES)}>.<{'|'.join(TRACK_STATS)}>"
+    if name.startswith("velocity."):
+        if kind != "velocity":
+            return "only velocity scripts have velocity metrics"
+        if name == "velocity.drift":
+            return ""
+        for seg in segments:
+            prefix = f"velocity.{seg}."
+            if name.startswith(prefix):
+                rest = name[len(prefix) :].split(".")
+                if len(rest) == 2 and rest[0] in VEL_AXES and rest[1] in VEL_STATS:
+                    return ""
+        return (
+            f"velocity metrics are velocity.drift or velocity.<segment>."
+            f"<{'|'.join(VEL_AXES)}>.<{'|'.join(VEL_STATS)}> with a segment of this "
+            f"mission ({', '.join(segments)})"
+        )
+    return f"unknown metric (known: {', '.join(PLAIN)}, tracking.*, velocity.*)"
+
+
+def parse_expect(sec: Section, kind: str, segments: list[str]) -> list[Expectation]:
+    out = []
+    for name in list(sec.data):
+        why = known_metric(name, kind, segments)
+        if why:
+            raise sec.error(name, why)
+        raw = sec.raw(name)
+        line = sec.line_of(name)
+        if isinstance(raw, dict):
+            sub = Section(raw, sec.path, sec.field(name), line)
+            lo = sub.number("min", None)
+            hi = sub.number("max", None)
+            sub.done()
+            if lo is None and hi is None:
+                raise sec.error(name, "give min, max or both")
+            if lo is not None and hi is not None and lo > hi:
+                raise sec.error(name, f"min {lo:g} is above max {hi:g}")
+        else:
+            lo, hi = None, sec.number(name)
+        out.append(Expectation(name, lo, hi, line))
+    sec.done()
+    return out
