@@ -290,3 +290,30 @@ def resolve_robot(name: str, near: Path | None, field_err: InputError) -> Robot:
     except FileNotFoundError:
         raise field_err from None
     return load_robot(path)
+
+
+def robot_from_dict(d: dict) -> Robot:
+    """The Robot that `dataclasses.asdict` turned into ``d`` (as a log's config.json holds)."""
+    legs = tuple(
+        Leg(
+            **{
+                **leg,
+                "hip": tuple(leg["hip"]),
+                "links": tuple(Link(lk["mass"], tuple(lk["com"])) for lk in leg["links"]),
+            }
+        )
+        for leg in d["legs"]
+    )
+    sim = d["sim"]
+    return Robot(
+        **{
+            **d,
+            "legs": legs,
+            "trunk_com": tuple(d["trunk_com"]),
+            "q_min": tuple(d["q_min"]),
+            "q_max": tuple(d["q_max"]),
+            "controller": ControllerConfig(**d["controller"]),
+            "limits": CommandLimits(**d["limits"]),
+            "sim": SimConfig(**{**sim, "start_q": tuple(sim["start_q"])}),
+        }
+    )

@@ -93,6 +93,11 @@ def read_yaml(path: str | Path) -> tuple[LineDict, str]:
         raise InputError(path, None, "", "no such file") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(path, None, "", f"cannot read: {exc}") from None
+    return parse_yaml(text, path), text
+
+
+def parse_yaml(text: str, path: str | Path) -> LineDict:
+    """Parse YAML text whose top level is a mapping; ``path`` names it in errors."""
     try:
         data = yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
     except yaml.MarkedYAMLError as exc:
@@ -103,7 +108,7 @@ def read_yaml(path: str | Path) -> tuple[LineDict, str]:
         raise InputError(path, None, "", f"invalid YAML: {exc}") from None
     if not isinstance(data, LineDict):
         raise InputError(path, 1, "", "the file must be a YAML mapping (key: value lines)")
-    return data, text
+    return data
 
 
 class Section:

@@ -8,6 +8,8 @@ from trotcli import __version__
 from trotcli.cli.analyze import analyze_cmd
 from trotcli.cli.check import check_cmd
 from trotcli.cli.common import TrotGroup
+from trotcli.cli.recover import recover_cmd
+from trotcli.cli.replay import replay_cmd
 from trotcli.cli.run import run_cmd
 from trotcli.cli.validate import validate_cmd
 
@@ -25,3 +27,5 @@ main.add_command(run_cmd)
 main.add_command(validate_cmd)
 main.add_command(analyze_cmd)
 main.add_command(check_cmd)
+main.add_command(replay_cmd)
+main.add_command(recover_cmd)

@@ -33,7 +33,7 @@ from trotcli.mission.references import (
 )
 from trotcli.mission.velocity import Segment, VelocityScript
 from trotcli.robot import Robot, resolve_robot, with_overrides
-from trotcli.yamlfile import InputError, Section, read_yaml
+from trotcli.yamlfile import InputError, Section, parse_yaml, read_yaml
 
 KINDS = ("velocity", "curve", "waypoints")
 CURVES = ("lemniscate", "circle", "line")
@@ -71,10 +71,24 @@ class Mission:
         return self.reference.duration if self.reference is not None else 0.0
 
 
-def load_mission(path: str | Path) -> Mission:
-    """Read, validate and resolve a mission file (and its robot)."""
+def load_mission(path: str | Path, robot: Robot | None = None) -> Mission:
+    """Read, validate and resolve a mission file (and its robot).
+
+    ``robot`` replaces the robot the file names (a log's resolved robot, for replay): the
+    file's controller and sim overrides are applied to it again, which changes nothing.
+    """
     path = Path(path)
     data, text = read_yaml(path)
+    return _load(data, text, path, robot)
+
+
+def mission_from_text(text: str, label: str, robot: Robot) -> Mission:
+    """A mission from its text (as stored in a log), run with the given robot."""
+    data = parse_yaml(text, label)
+    return _load(data, text, Path(label), robot)
+
+
+def _load(data, text: str, path: Path, given: Robot | None) -> Mission:
     top = Section(data, path)
     name = top.string("name", path.stem)
     description = top.raw("description", "")
@@ -82,7 +96,7 @@ def load_mission(path: str | Path) -> Mission:
         raise top.error("description", "must be text")
     kind = top.string("kind", choices=KINDS)
     robot_name = top.string("robot", "a1")
-    robot = resolve_robot(
+    robot = given or resolve_robot(
         robot_name,
         path.parent,
         top.error("robot", f"no robot file '{robot_name}' (looked for robots/{robot_name}.yaml)"),

@@ -1,0 +1,63 @@
+"""`trot replay LOG`: re-run a log's mission and check it reproduces, or replay its commands."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from trotcli.analysis.fromlog import run_data
+from trotcli.analysis.metrics import compute
+from trotcli.analysis.report import comparison_table
+from trotcli.cli.common import EXIT_BAD_INPUT, EXIT_FAILED
+from trotcli.log import LogError, read_log
+from trotcli.replay import replay_commands, replay_mission
+from trotcli.yamlfile import InputError
+
+
+@click.command("replay")
+@click.argument("log", type=click.Path(dir_okay=False, path_type=Path))
+@click.option(
+    "--commands",
+    is_flag=True,
+    help="Drive the simulator open-loop with the recorded joint commands instead.",
+)
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=Path("logs"),
+    show_default=True,
+    help="Folder for the new log.",
+)
+def replay_cmd(log: Path, commands: bool, out: Path) -> None:
+    """Re-run LOG's mission from the configuration and seed stored in it.
+
+    Says whether the new run reproduces the recorded state stream exactly (exit 0) or not
+    (exit 1, with the first difference). With --commands, writes a new log of the simulator
+    driven by the recorded command stream (e.g. of a hardware run) and compares the two.
+    """
+    try:
+        if commands:
+            dst = replay_commands(log, out)
+        else:
+            dst, cmp, status = replay_mission(log, out)
+    except (LogError, InputError, ValueError, KeyError) as exc:
+        click.echo(f"trot: error: {log}: cannot replay: {exc}", err=True)
+        raise SystemExit(EXIT_BAD_INPUT) from None
+    click.echo(f"new log: {dst}")
+    if commands:
+        rows = [(p.name, compute(run_data(read_log(p)))) for p in (log, dst)]
+        click.echo(comparison_table(rows))
+        return
+    if cmp.identical:
+        click.echo(
+            f"reproduced exactly: {cmp.compared} ticks, every state and command field "
+            f"identical (run {status})"
+        )
+        return
+    msg = f"NOT reproduced: {cmp.lengths[0]} recorded ticks, {cmp.lengths[1]} replayed"
+    if cmp.first is not None:
+        t, field, diff = cmp.first
+        msg += f"; first difference at t = {t:.3f} s in {field} (by {diff:.3g})"
+    click.echo(msg)
+    raise SystemExit(EXIT_FAILED)
