@@ -255,3 +255,32 @@ def test_analyze_returns_the_known_errors_of_a_synthetic_log(tmp_path):
     cross = (1 * 0.02 * 2 / math.pi - 2 * -0.01) / math.sqrt(5)
     assert tr["cross"]["mean"] == pytest.approx(cross, abs=2e-5)
     assert doc["logs"][0]["metrics"]["status"] == "done"
+
+
+def test_analyze_writes_plot_json_and_evo_file_and_compares_logs(run_log, tmp_path):
+    _, log = run_log
+    r = trot(
+        "analyze",
+        str(log),
+        str(log),
+        "--plot",
+        str(tmp_path / "p.png"),
+        "--json",
+        str(tmp_path / "a.json"),
+        "--evo",
+        str(tmp_path / "poses.mcap"),
+    )
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.count(log.name) >= 2  # one comparison row per log
+    png = (tmp_path / "p.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 20_000
+    assert len(json.loads((tmp_path / "a.json").read_text())["logs"]) == 2
+    assert (tmp_path / "poses.mcap").stat().st_size > 1000
+
+
+def test_analyze_of_a_non_log_is_bad_input(tmp_path):
+    bad = tmp_path / "x.mcap"
+    bad.write_bytes(b"not an mcap file")
+    r = trot("analyze", str(bad))
+    assert r.returncode == 2 and r.stderr.startswith("trot: error: ") and str(bad) in r.stderr
+    assert "Traceback" not in r.stderr

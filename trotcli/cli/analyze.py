@@ -12,6 +12,7 @@ from trotcli.analysis.metrics import SCHEMA, compute
 from trotcli.analysis.report import comparison_table, format_metrics
 from trotcli.cli.common import EXIT_BAD_INPUT
 from trotcli.log import LogError, read_log
+from trotcli.log.poses import export_poses
 
 
 def analyze_logs(paths):
@@ -60,7 +61,16 @@ def json_document(results) -> dict:
     type=click.Path(dir_okay=False, path_type=Path),
     help="Write a PNG: top view, tracking errors, command vs measured velocity.",
 )
-def analyze_cmd(logs: tuple[Path, ...], json_out: Path | None, plot_out: Path | None) -> None:
+@click.option(
+    "--evo",
+    "evo_out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Write the first log's /pose/reference and /pose/actual to an MCAP file evo reads: "
+    "evo_ape mcap FILE /pose/reference /pose/actual.",
+)
+def analyze_cmd(
+    logs: tuple[Path, ...], json_out: Path | None, plot_out: Path | None, evo_out: Path | None
+) -> None:
     """Report tracking errors, velocity following and loop health of LOGS (.mcap).
 
     One log: its full report. Several: one comparison table, a row per log. Reads logs
@@ -97,6 +107,9 @@ def analyze_cmd(logs: tuple[Path, ...], json_out: Path | None, plot_out: Path | 
 
         plot_runs([(p.stem, rd) for p, _, rd, _ in results], plot_out)
         click.echo(f"plot: {plot_out}")
+    if evo_out is not None:
+        n = export_poses(logs[0], evo_out)
+        click.echo(f"evo: {evo_out} ({n} poses per topic)")
 
 
 def _none(x):
