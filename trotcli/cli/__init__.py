@@ -11,6 +11,7 @@ from trotcli.cli.common import TrotGroup
 from trotcli.cli.recover import recover_cmd
 from trotcli.cli.replay import replay_cmd
 from trotcli.cli.run import run_cmd
+from trotcli.cli.sim_robot import sim_robot_cmd
 from trotcli.cli.validate import validate_cmd
 
 
@@ -29,3 +30,4 @@ main.add_command(analyze_cmd)
 main.add_command(check_cmd)
 main.add_command(replay_cmd)
 main.add_command(recover_cmd)
+main.add_command(sim_robot_cmd)

@@ -1,0 +1,564 @@
+"""The real A1 (or its emulator) over the low-level UDP protocol, as a backend for the runner.
+
+The wire format is :mod:`trotcli.backends.unitree_wire` (byte-exact with unitree_legged_sdk
+3.2-3.3.x); the network rules follow ``shared/notes/a1-udp-protocol.md`` §1, §5 and §7:
+
+* bind ``local_addr`` (the SDK's 0.0.0.0:8080), send every LowCmd to ``robot_addr``
+  (192.168.123.10:8007), and accept datagrams **only** from ``robot_addr``: every datagram's
+  source is checked (the socket is not ``connect()``-ed, so foreign traffic is seen and
+  counted instead of silently filtered by the kernel);
+* drain the socket every cycle and keep the newest valid LowState; frames with a wrong length,
+  a bad CRC or a levelFlag other than 0xFF are dropped and counted separately; a frame whose
+  ``tick`` is up to 1 s *behind* the newest one is a reordered datagram and is dropped too (a
+  larger backward jump is taken as the robot's clock restarting);
+* staleness is tracked here (:attr:`UdpBackend.state_age`), never hidden: the safety layer's
+  30 ms watchdog reads it;
+* a network fault never raises out of :meth:`UdpBackend.step`: it is counted, and the loop
+  carries on.
+
+Timing: :meth:`UdpBackend.step` sends the command at once, then waits for the next slot of a
+drift-free schedule (``deadline += period``: ``select()`` on the socket until ``spin`` s before
+the deadline, so frames are timestamped when they arrive, then a short busy-wait). A step that
+starts more than one period late counts an overrun and moves the schedule to now instead of
+bursting to catch up.
+"""
+
+from __future__ import annotations
+
+import ipaddress
+import math
+import os
+import select
+import socket
+import time
+from collections.abc import Sequence
+
+from trotcli.backends.pose import LegOdometry, UdpPoseSource, quat_mul, quat_rotate, yaw_quat
+from trotcli.backends.unitree_wire import (
+    LOWLEVEL,
+    LOWSTATE_CRC_OFFSET,
+    LOWSTATE_CRC_WORDS,
+    LOWSTATE_SIZE,
+    FrameError,
+    StateFrame,
+    crc32_words,
+    damping_frame,
+    decode_lowstate_fast,
+    encode_joint_command,
+    zero_torque_frame,
+)
+from trotcli.control.types import JointCommand, RobotState
+from trotcli.robot import Robot
+
+__all__ = [
+    "DEFAULT_LOCAL_ADDR",
+    "DEFAULT_ROBOT_ADDR",
+    "FOOT_FORCE_CONTACT",
+    "LOOPBACK_ONLY_ENV",
+    "BackendError",
+    "UdpBackend",
+    "is_loopback",
+]
+
+DEFAULT_ROBOT_ADDR = ("192.168.123.10", 8007)  # the A1's motion-control board (SDK constants)
+DEFAULT_LOCAL_ADDR = ("0.0.0.0", 8080)  # the SDK's client port, all interfaces
+# Contact threshold on LowState.footForce, in its raw units. A GUESS: the units are not
+# documented (the note's §8); the emulator sends the contact normal force in N, where 20 is
+# a tenth of a standing leg's load. Check it on the robot (print foot_force standing, hung).
+FOOT_FORCE_CONTACT = 20.0
+CLOSE_DAMPING_KD = 2.0  # N·m·s/rad, the safety layer's damping_kd
+# Set to anything but "" or "0": constructing a UdpBackend with a non-loopback address raises
+# (the test-suite sets it so no test can ever send to the real robot's address).
+LOOPBACK_ONLY_ENV = "TROT_UDP_LOOPBACK_ONLY"
+_TICK_REORDER = 1_000_000  # µs: a frame this far behind the newest is late, farther a restart
+_U32 = 1 << 32
+_HIST_BIN = 1e-6  # s, loop-period histogram resolution
+
+
+class BackendError(RuntimeError):
+    """The backend cannot run: bad address, port in use, no robot answering. One-line message."""
+
+
+def _resolve(addr: tuple[str, int], what: str) -> tuple[str, int]:
+    host, port = addr
+    try:
+        ip = socket.getaddrinfo(host, port, socket.AF_INET, socket.SOCK_DGRAM)[0][4][0]
+    except (OSError, UnicodeError) as e:
+        raise BackendError(f"cannot resolve the {what} address {host!r}: {e}") from None
+    if not isinstance(port, int) or not 0 <= port <= 65535:
+        raise BackendError(f"the {what} port must be 0..65535, got {port!r}")
+    return ip, port
+
+
+def is_loopback(host: str) -> bool:
+    """True if ``host`` (an IPv4 address or a name) resolves to a loopback address."""
+    try:
+        ip = socket.getaddrinfo(host, None, socket.AF_INET, socket.SOCK_DGRAM)[0][4][0]
+        return ipaddress.ip_address(ip).is_loopback
+    except (OSError, UnicodeError, ValueError):
+        return False
+
+
+class _PeriodHistogram:
+    """Loop periods in 1 µs bins (O(1) per cycle, fixed memory), with the exact maximum."""
+
+    def __init__(self, period: float) -> None:
+        self.bins = [0] * (int(5 * period / _HIST_BIN) + 1)  # the last bin collects the rest
+        self.n = 0
+        self.max = 0.0
+
+    def add(self, dt: float) -> None:
+        i = int(dt / _HIST_BIN)
+        bins = self.bins
+        bins[i if 0 <= i < len(bins) else (len(bins) - 1 if i > 0 else 0)] += 1
+        self.n += 1
+        if dt > self.max:
+            self.max = dt
+
+    def quantile(self, p: float) -> float:
+        """The p-quantile (0..1), bin centre; NaN if empty. Saturates at 5 periods."""
+        if self.n == 0:
+            return math.nan
+        rank = p * (self.n - 1)
+        acc = 0
+        for i, c in enumerate(self.bins):
+            acc += c
+            if acc > rank:
+                return (i + 0.5) * _HIST_BIN
+        return (len(self.bins) - 0.5) * _HIST_BIN
+
+
+class UdpBackend:
+    """The A1 over UDP: :meth:`reset` connects, :meth:`step` is one 2 ms control cycle.
+
+    robot
+        The robot description (``robot.controller.rate`` is the default rate).
+    robot_addr
+        (host, port) of the robot's low-level board; only datagrams from it are accepted.
+        The default is the real A1. Tests and the emulator use ``("127.0.0.1", 8007)``.
+    local_addr
+        (host, port) to bind; the SDK's 0.0.0.0:8080 by default (port 0: any free port).
+    rate
+        Hz, the command rate (default ``robot.controller.rate``, 500 Hz).
+    pose
+        Where ``RobotState.pos``/``vel`` come from: a :class:`UdpPoseSource` (motion capture;
+        the backend polls it every cycle, corrects the IMU's yaw with the stream's and closes it
+        in :meth:`close`), a :class:`LegOdometry` (drifts), or None (pos and vel are zeros).
+    connect_timeout
+        s, how long :meth:`reset` waits for the first valid LowState (and first pose).
+    contact_threshold
+        raw footForce units above which a foot is in contact (:data:`FOOT_FORCE_CONTACT`, a guess).
+    close_damping
+        s of damping frames (Kd 2 N·m·s/rad) :meth:`close` sends when the last command it sent
+        still had stiffness or torque in it (a run that crashed), so the robot is not left
+        holding a stance; 0 disables.
+    spin
+        s before each deadline spent busy-waiting instead of in ``select()`` (its wake-up
+        latency).
+    """
+
+    name = "udp"
+
+    def __init__(
+        self,
+        robot: Robot,
+        *,
+        robot_addr: tuple[str, int] = DEFAULT_ROBOT_ADDR,
+        local_addr: tuple[str, int] = DEFAULT_LOCAL_ADDR,
+        rate: float | None = None,
+        pose: UdpPoseSource | LegOdometry | None = None,
+        connect_timeout: float = 2.0,
+        contact_threshold: float = FOOT_FORCE_CONTACT,
+        close_damping: float = 1.0,
+        spin: float = 0.0003,
+    ) -> None:
+        self.robot = robot
+        self.rate = float(rate if rate is not None else robot.controller.rate)
+        if not (math.isfinite(self.rate) and 1.0 <= self.rate <= 2000.0):
+            raise BackendError(f"rate must be 1..2000 Hz, got {self.rate:g}")
+        self.period = 1.0 / self.rate
+        self.robot_addr = _resolve(robot_addr, "robot")
+        self.local_addr = _resolve(local_addr, "local")
+        only_loopback = os.environ.get(LOOPBACK_ONLY_ENV, "") not in ("", "0")
+        if only_loopback:
+            for what, (ip, port) in (("robot", self.robot_addr), ("local", self.local_addr)):
+                if not ipaddress.ip_address(ip).is_loopback:
+                    raise BackendError(
+                        f"{LOOPBACK_ONLY_ENV} is set: refusing the non-loopback {what} address "
+                        f"{ip}:{port}"
+                    )
+        self.pose = pose
+        self.connect_timeout = float(connect_timeout)
+        self.contact_threshold = float(contact_threshold)
+        self.close_damping = float(close_damping)
+        self.spin = float(spin)
+        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            sock.bind(self.local_addr)
+        except OSError as e:
+            sock.close()
+            ip, port = self.local_addr
+            raise BackendError(
+                f"cannot bind UDP {ip}:{port}: {e.strerror or e} (is another trot run, the "
+                "emulator or an SDK program using the port?)"
+            ) from None
+        sock.setblocking(False)
+        self._sock: socket.socket | None = sock
+        self.bound_addr: tuple[str, int] = sock.getsockname()
+        self._buf = bytearray(2048)  # > LOWSTATE_SIZE: an oversized datagram shows as such
+        self._mv = memoryview(self._buf)
+        self._zero = zero_torque_frame()
+        self._reset_counters()
+        self._frame: StateFrame | None = None
+        self._t_frame = -math.inf  # monotonic s at which _frame arrived
+        self._state: RobotState | None = None
+        self._used: StateFrame | None = None  # the frame _state was built from
+        self._t0 = 0.0
+        self._deadline = 0.0
+        self._t_slot = 0.0
+        self._active_sent = False  # the last frame sent had Kp or tau in it
+        self._yaw_fix = (1.0, 0.0, 0.0, 0.0)  # pose-stream yaw correction of the IMU
+        self.t = 0.0  # s since reset, of the newest state
+
+    # -- counters ------------------------------------------------------------------------
+    def _reset_counters(self) -> None:
+        self.sent = 0
+        self.send_errors = 0
+        self.datagrams = 0  # everything read from the socket
+        self.received = 0  # valid LowState frames accepted
+        self.dropped_length = 0
+        self.dropped_crc = 0
+        self.dropped_level = 0
+        self.dropped_foreign = 0
+        self.dropped_old = 0  # reordered: older tick than the newest
+        self.recv_errors = 0
+        self.bad_commands = 0  # JointCommands that could not be encoded (damping sent instead)
+        self.cycles = 0
+        self.stale_cycles = 0
+        self.overruns = 0
+        self.max_state_age = 0.0
+        self.last_error = ""
+        self._periods = _PeriodHistogram(self.period)
+
+    def stats(self) -> dict[str, float | int | str]:
+        """Counters since the last :meth:`reset` (the handshake included in sent/received/
+        drops; cycles, staleness, overruns and loop periods from its end). Times in s."""
+        h = self._periods
+        out: dict[str, float | int | str] = {
+            "sent": self.sent,
+            "send_errors": self.send_errors,
+            "datagrams": self.datagrams,
+            "received": self.received,
+            "dropped_length": self.dropped_length,
+            "dropped_crc": self.dropped_crc,
+            "dropped_level": self.dropped_level,
+            "dropped_foreign": self.dropped_foreign,
+            "dropped_old": self.dropped_old,
+            "recv_errors": self.recv_errors,
+            "bad_commands": self.bad_commands,
+            "cycles": self.cycles,
+            "stale_cycles": self.stale_cycles,
+            "max_state_age": self.max_state_age,
+            "overruns": self.overruns,
+            "period_median": h.quantile(0.5),
+            "period_p99": h.quantile(0.99),
+            "period_max": h.max if h.n else math.nan,
+            "last_error": self.last_error,
+        }
+        if isinstance(self.pose, UdpPoseSource):
+            out.update(self.pose.stats())
+            out["pose_age"] = self.pose.age()
+        return out
+
+    # -- the public interface ---------------------------------------------------------------
+    @property
+    def state_age(self) -> float:
+        """s since the newest valid LowState arrived (inf before the first)."""
+        return time.monotonic() - self._t_frame
+
+    @property
+    def pose_age(self) -> float:
+        """s since the newest pose-stream datagram (inf without a :class:`UdpPoseSource`)."""
+        return self.pose.age() if isinstance(self.pose, UdpPoseSource) else math.inf
+
+    def reset(self, start: tuple[float, float, float] | None = None) -> RobotState:
+        """Connect: send zero-torque frames at ``rate`` until a valid LowState arrives (and,
+        with a :class:`UdpPoseSource`, a first pose). Returns the first state (t = 0).
+
+        ``start`` (x m, y m, yaw rad) cannot move a real robot: it initialises
+        :class:`LegOdometry` (default the origin), and is ignored otherwise.
+        Raises :class:`BackendError` after ``connect_timeout`` s without an answer.
+        """
+        sock = self._require_open()
+        self._reset_counters()
+        self._frame, self._t_frame, self._state = None, -math.inf, None
+        self._discard_queued(sock)
+        pose = self.pose if isinstance(self.pose, UdpPoseSource) else None
+        t_begin = time.monotonic()
+        self._deadline = t_begin
+        while True:
+            self._send(self._zero)
+            self._active_sent = False
+            self._deadline += self.period
+            self._wait(self._deadline)
+            if pose is not None:
+                pose.poll()
+            if self._frame is not None and (pose is None or pose.latest is not None):
+                break
+            if time.monotonic() - t_begin >= self.connect_timeout:
+                raise BackendError(self._connect_error(pose))
+        frame = self._frame
+        self._t0 = self._t_frame
+        if isinstance(self.pose, LegOdometry):
+            self.pose.reset(frame.quaternion, frame.q, start)
+        self._yaw_fix = (1.0, 0.0, 0.0, 0.0)
+        self._state = self._make_state(frame, self._t_frame, None, new_frame=True, new_pose=True)
+        self._used = frame
+        self._deadline = self._t_slot = time.monotonic()
+        return self._state
+
+    def step(self, cmd: JointCommand) -> RobotState:
+        """Send ``cmd``, wait for the next slot, return the newest state.
+
+        If no new valid LowState arrived this cycle, the previous state comes back unchanged
+        (its ``t`` is when it arrived): read :attr:`state_age`. Network faults are counted in
+        :meth:`stats`, never raised. A command that cannot be encoded (wrong length, a q
+        beyond float32) sends a damping frame instead and counts a ``bad_commands``.
+        """
+        self._require_open()
+        if self._state is None:
+            raise RuntimeError("UdpBackend.step() before reset()")
+        try:
+            frame = encode_joint_command(cmd.q, cmd.dq, cmd.kp, cmd.kd, cmd.tau)
+            active = any(cmd.kp) or any(cmd.tau)
+        except (ValueError, TypeError, OverflowError, AttributeError) as e:
+            self.bad_commands += 1
+            self.last_error = f"bad command: {type(e).__name__}: {e}"
+            frame, active = damping_frame(CLOSE_DAMPING_KD), False
+        self._send(frame)
+        self._active_sent = active
+
+        self._deadline += self.period
+        if time.monotonic() - self._deadline > self.period:
+            self.overruns += 1
+            self._deadline = time.monotonic()  # resynchronise: no burst of catch-up cycles
+        self._wait(self._deadline)
+        now = time.monotonic()
+        self._periods.add(now - self._t_slot)
+        self._t_slot = now
+        self.cycles += 1
+
+        new_frame = self._frame is not self._used
+        new_pose = self.pose.poll() if isinstance(self.pose, UdpPoseSource) else False
+        if not new_frame:
+            self.stale_cycles += 1
+        if new_frame or new_pose:
+            phase = getattr(cmd, "phase", None)
+            self._state = self._make_state(self._frame, self._t_frame, phase, new_frame, new_pose)
+            self._used = self._frame
+        age = now - self._t_frame
+        if age > self.max_state_age:
+            self.max_state_age = age
+        return self._state
+
+    def close(self) -> None:
+        """Stop: damping frames for ``close_damping`` s if the last command was still active,
+        then close the socket (and the pose source). Idempotent; never raises for the network."""
+        sock = self._sock
+        if sock is None:
+            return
+        try:
+            if self.close_damping > 0.0 and self._active_sent:
+                frame = damping_frame(CLOSE_DAMPING_KD)
+                end = time.monotonic() + self.close_damping
+                deadline = time.monotonic()
+                while deadline < end:
+                    self._send(frame)
+                    deadline += self.period
+                    delay = deadline - time.monotonic()
+                    if delay > 0.0:
+                        time.sleep(delay)
+                self._active_sent = False
+        finally:
+            self._sock = None
+            sock.close()
+            if isinstance(self.pose, UdpPoseSource):
+                self.pose.close()
+
+    def __enter__(self) -> UdpBackend:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- internals -------------------------------------------------------------------------
+    def _require_open(self) -> socket.socket:
+        if self._sock is None:
+            raise BackendError("the UDP backend is closed")
+        return self._sock
+
+    def _send(self, frame: bytes) -> None:
+        try:
+            self._sock.sendto(frame, self.robot_addr)
+            self.sent += 1
+        except OSError as e:  # ENETUNREACH, EPERM, ENOBUFS, EAGAIN...: count, carry on
+            self.send_errors += 1
+            self.last_error = f"send: {e.strerror or e}"
+
+    def _discard_queued(self, sock: socket.socket) -> None:
+        """Empty the socket before a handshake: only a frame that answers it counts."""
+        for _ in range(100_000):
+            try:
+                sock.recvfrom_into(self._buf)
+            except (BlockingIOError, InterruptedError):
+                return
+            except OSError:
+                continue
+
+    def _wait(self, deadline: float) -> None:
+        """Until ``deadline`` (monotonic s): select() on the socket, draining what arrives so
+        each frame is timestamped on arrival, then spin the last ``spin`` s."""
+        sock = self._sock
+        spin = self.spin
+        while True:
+            rem = deadline - time.monotonic()
+            if rem <= spin:
+                break
+            try:
+                ready, _, _ = select.select((sock,), (), (), rem - spin)
+            except InterruptedError:
+                continue
+            except (OSError, ValueError) as e:  # should not happen; never busy-loop on it
+                self.recv_errors += 1
+                self.last_error = f"select: {e}"
+                time.sleep(max(0.0, rem - spin))
+                break
+            if ready:
+                self._drain()
+        while time.monotonic() < deadline:
+            pass
+        self._drain()
+
+    def _drain(self) -> None:
+        """Read every queued datagram; keep the newest valid LowState from the robot."""
+        sock, buf, mv = self._sock, self._buf, self._mv
+        robot = self.robot_addr
+        for _ in range(10_000):  # bounded: a flood cannot hold the loop forever
+            try:
+                n, addr = sock.recvfrom_into(buf)
+            except (BlockingIOError, InterruptedError):
+                return
+            except OSError as e:  # ECONNREFUSED from an ICMP error, and the like
+                self.recv_errors += 1
+                self.last_error = f"recv: {e.strerror or e}"
+                return
+            now = time.monotonic()
+            self.datagrams += 1
+            if addr != robot:
+                self.dropped_foreign += 1
+                continue
+            if n != LOWSTATE_SIZE:
+                self.dropped_length += 1
+                continue
+            try:
+                frame = decode_lowstate_fast(mv[:n])
+            except FrameError as e:
+                stored = int.from_bytes(buf[LOWSTATE_CRC_OFFSET:LOWSTATE_SIZE], "little")
+                if stored != crc32_words(mv[:n], LOWSTATE_CRC_WORDS):
+                    self.dropped_crc += 1
+                elif buf[0] != LOWLEVEL:
+                    self.dropped_level += 1
+                else:  # not reachable with the current codec; counted, not lost
+                    self.dropped_crc += 1
+                self.last_error = f"recv: {e.reason}"
+                continue
+            newest = self._frame
+            if newest is not None:
+                behind = (newest.tick - frame.tick) % _U32
+                if 0 < behind <= _TICK_REORDER:
+                    self.dropped_old += 1
+                    continue
+            self._frame = frame
+            self._t_frame = now
+            self.received += 1
+
+    def _make_state(
+        self,
+        fr: StateFrame,
+        t_frame: float,
+        phase: Sequence[int] | None,
+        new_frame: bool,
+        new_pose: bool,
+    ) -> RobotState:
+        quat_imu = fr.quaternion
+        gyro = fr.gyroscope
+        thr = self.contact_threshold
+        f = fr.foot_force
+        contact = (f[0] > thr, f[1] > thr, f[2] > thr, f[3] > thr)
+        t = t_frame - self._t0
+        pose = self.pose
+        pos: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        vel: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        quat = quat_imu
+        if isinstance(pose, UdpPoseSource):
+            latest = pose.latest
+            if latest is not None:
+                if new_pose:  # re-anchor the IMU's yaw on the stream's (the IMU keeps roll
+                    # and pitch at 500 Hz; its yaw has an arbitrary offset and drifts)
+                    w, x, y, z = latest.quat
+                    yaw_m = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+                    w, x, y, z = quat_imu
+                    yaw_i = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+                    self._yaw_fix = yaw_quat(yaw_m - yaw_i)
+                quat = quat_mul(self._yaw_fix, quat_imu)
+                pos, vel = latest.pos, pose.velocity
+        elif isinstance(pose, LegOdometry):
+            if new_frame:
+                pose.update(t, fr.q, fr.dq, quat_imu, gyro, phase, contact)
+            pos, vel, quat = pose.pos, pose.vel, pose.quat
+        self.t = t
+        return RobotState(
+            t=t,
+            q=fr.q,
+            dq=fr.dq,
+            tau=fr.tau_est,
+            quat=quat,
+            gyro=gyro,
+            pos=pos,
+            vel=vel,
+            contact=contact,
+            omega_world=quat_rotate(quat, gyro),
+            buttons=fr.buttons,
+        )
+
+    def _connect_error(self, pose: UdpPoseSource | None) -> str:
+        ip, port = self.robot_addr
+        lip, lport = self.bound_addr
+        if self._frame is not None and pose is not None:
+            ph, pp = pose.address
+            return (
+                f"no pose from the pose stream on {ph}:{pp} within {self.connect_timeout:g} s "
+                f"(the robot answers): is the motion-capture bridge running and sending there?"
+            )
+        subnet = ".".join(ip.split(".")[:3]) + ".x"
+        hint = (
+            "is the emulator running (trot sim-robot)?"
+            if ipaddress.ip_address(ip).is_loopback
+            else f"is the robot on, in low-level mode, and this PC on {subnet}?"
+        )
+        msg = (
+            f"no valid LowState from {ip}:{port} within {self.connect_timeout:g} s "
+            f"(sent {self.sent} frames from {lip}:{lport}): {hint}"
+        )
+        drops = [
+            (self.dropped_length, "wrong length"),
+            (self.dropped_crc, "bad CRC"),
+            (self.dropped_level, "wrong levelFlag"),
+            (self.dropped_foreign, "from another address"),
+        ]
+        seen = ", ".join(f"{n} {what}" for n, what in drops if n)
+        if seen:
+            msg += f" [dropped datagrams: {seen}]"
+        if self.send_errors:
+            msg += f" [{self.send_errors} sends failed, last: {self.last_error}]"
+        return msg

@@ -1,0 +1,245 @@
+"""`trot sim-robot`: an emulated A1 on loopback, for `trot run --backend udp` without a robot."""
+
+from __future__ import annotations
+
+import signal
+import sys
+from typing import Any
+
+import click
+
+from trotcli.cli.common import EXIT_BAD_INPUT
+from trotcli.yamlfile import InputError
+
+
+class _Fail(click.ClickException):
+    """A one-line error on stderr, exit code 2 (bad options, a port in use)."""
+
+    exit_code = EXIT_BAD_INPUT
+
+    def show(self, file: Any = None) -> None:
+        click.echo(f"trot: error: {self.format_message()}", err=True)
+
+
+class _OneLineCommand(click.Command):
+    """click's usage errors are three lines (usage, hint, error): make them one."""
+
+    def make_context(self, info_name, args, parent=None, **extra):  # type: ignore[override]
+        try:
+            return super().make_context(info_name, args, parent=parent, **extra)
+        except click.UsageError as e:
+            raise _Fail(f"{self.name}: {e.format_message()}") from None
+
+
+def _fraction(name: str, value: float | None) -> float | None:
+    if value is not None and not 0.0 <= value <= 1.0:
+        raise _Fail(f"--{name} {value:g}: must be a fraction in [0, 1] (0.2 means 20 %)")
+    return value
+
+
+def _start(text: str | None) -> tuple[float, float, float] | None:
+    if text is None:
+        return None
+    try:
+        x, y, yaw = (float(v) for v in text.split(","))
+    except ValueError:
+        raise _Fail(f"--start {text!r}: expected x,y,yaw (m, m, rad), e.g. 0,0,0") from None
+    if not all(abs(v) < 1e6 for v in (x, y, yaw)):  # also rejects nan and inf
+        raise _Fail(f"--start {text!r}: x, y and yaw must be finite")
+    return x, y, yaw
+
+
+@click.command("sim-robot", cls=_OneLineCommand)
+@click.option("--host", default="127.0.0.1", show_default=True, help="Address to listen on.")
+@click.option(
+    "--allow-non-loopback",
+    is_flag=True,
+    help="Listen on a non-loopback --host anyway (a controller on the network could take the "
+    "emulator for the robot).",
+)
+@click.option(
+    "--port",
+    type=click.IntRange(0, 65535),
+    default=8007,
+    show_default=True,
+    help="UDP port (the A1's is 8007; 0 = any free port).",
+)
+@click.option(
+    "--robot",
+    "robot_name",
+    default="a1",
+    show_default=True,
+    help="Robot description (name or YAML file).",
+)
+@click.option("--gui", is_flag=True, help="Open the PyBullet window.")
+@click.option(
+    "--seed",
+    type=int,
+    default=0,
+    show_default=True,
+    help="Seed of the spawn jitter and of every fault.",
+)
+@click.option("--loss", type=float, default=0.0, help="Fraction of datagrams lost, each way.")
+@click.option("--loss-in", type=float, default=None, help="Fraction of commands lost.")
+@click.option("--loss-out", type=float, default=None, help="Fraction of replies lost.")
+@click.option("--delay-ms", type=float, default=0.0, help="Added one-way delay, each way (ms).")
+@click.option("--duplicate", type=float, default=0.0, help="Fraction of replies sent twice.")
+@click.option(
+    "--reorder", type=float, default=0.0, help="Fraction of replies sent after the next one."
+)
+@click.option("--corrupt", type=float, default=0.0, help="Fraction of replies with a bad CRC.")
+@click.option(
+    "--garbage",
+    type=float,
+    default=0.0,
+    help="Fraction of cycles with an extra random datagram to the client.",
+)
+@click.option(
+    "--silent-after",
+    type=float,
+    default=None,
+    help="Stop replying this many s after the first command (the simulation goes on).",
+)
+@click.option(
+    "--pose-port",
+    type=click.IntRange(1, 65535),
+    default=None,
+    help="Publish the ground-truth pose stream to 127.0.0.1:PORT.",
+)
+@click.option(
+    "--pose-rate", type=float, default=100.0, show_default=True, help="Pose stream rate (Hz)."
+)
+@click.option(
+    "--start",
+    "start_text",
+    default=None,
+    metavar="X,Y,YAW",
+    help="Spawn pose (m, m, rad); default 0,0,0.",
+)
+@click.option(
+    "--duration",
+    type=float,
+    default=None,
+    help="Stop after this many s of wall time (for scripts).",
+)
+def sim_robot_cmd(
+    host: str,
+    allow_non_loopback: bool,
+    port: int,
+    robot_name: str,
+    gui: bool,
+    seed: int,
+    loss: float,
+    loss_in: float | None,
+    loss_out: float | None,
+    delay_ms: float,
+    duplicate: float,
+    reorder: float,
+    corrupt: float,
+    garbage: float,
+    silent_after: float | None,
+    pose_port: int | None,
+    pose_rate: float,
+    start_text: str | None,
+    duration: float | None,
+) -> None:
+    """Emulate an A1 on the low-level UDP protocol (LowCmd in, LowState out, 500 Hz), backed by
+    PyBullet, for `trot run --backend udp` without a robot.
+
+    Listens on loopback only, unless --allow-non-loopback. Faults (--loss ... --silent-after)
+    are drawn from --seed. Stops on Ctrl-C, SIGTERM or after --duration; exit code 2 for bad
+    options or a port in use.
+    """
+    from trotcli.backends.udp import BackendError, is_loopback
+
+    if not allow_non_loopback and not is_loopback(host):
+        raise _Fail(
+            f"--host {host}: not a loopback address. The emulator answers LowCmd like a real "
+            "A1, so a controller on that network could take it for the robot; pass "
+            "--allow-non-loopback if that is what you want"
+        )
+    for name, v in (
+        ("loss", loss),
+        ("loss-in", loss_in),
+        ("loss-out", loss_out),
+        ("duplicate", duplicate),
+        ("reorder", reorder),
+        ("corrupt", corrupt),
+        ("garbage", garbage),
+    ):
+        _fraction(name, v)
+    for name, v in (("delay-ms", delay_ms), ("silent-after", silent_after)):
+        if v is not None and not 0.0 <= v < 1e9:
+            raise _Fail(f"--{name} {v:g}: must be >= 0")
+    if duration is not None and not 0.0 < duration < 1e9:
+        raise _Fail(f"--duration {duration:g}: must be > 0 s")
+    start = _start(start_text)
+
+    from trotcli.backends.emulator import Emulator, Faults
+    from trotcli.robot import find_robot, load_robot, with_overrides
+
+    try:
+        robot = with_overrides(load_robot(find_robot(robot_name)), None, None)
+    except FileNotFoundError:
+        raise _Fail(
+            f"--robot {robot_name}: no such robot (a name in robots/ or a YAML file)"
+        ) from None
+    except InputError as e:
+        raise _Fail(str(e)) from None
+    faults = Faults(
+        loss=loss,
+        loss_in=loss_in,
+        loss_out=loss_out,
+        delay_ms=delay_ms,
+        duplicate=duplicate,
+        reorder=reorder,
+        corrupt=corrupt,
+        garbage=garbage,
+        silent_after=silent_after,
+    )
+    try:
+        emu = Emulator(
+            robot,
+            host=host,
+            port=port,
+            gui=gui,
+            seed=seed,
+            start=start,
+            faults=faults,
+            pose_port=pose_port,
+            pose_rate=pose_rate,
+            allow_non_loopback=allow_non_loopback,
+        )
+    except BackendError as e:
+        raise _Fail(str(e)) from None
+
+    previous = {
+        s: signal.signal(s, lambda n, f: emu.request_stop())
+        for s in (signal.SIGINT, signal.SIGTERM)
+    }
+    try:
+        h, p = emu.address
+        x, y, yaw = start if start is not None else (0.0, 0.0, 0.0)
+        parts = [
+            f"A1 emulator on {h}:{p} (PyBullet, {emu.rate:g} Hz{', GUI' if gui else ''})",
+            f"spawn x {x:g} m, y {y:g} m, yaw {yaw:g} rad",
+        ]
+        if pose_port is not None:
+            parts.append(f"pose stream -> 127.0.0.1:{pose_port} at {pose_rate:g} Hz")
+        parts.append(f"faults: {faults.describe()}")
+        parts.append("Ctrl-C to stop" if duration is None else f"stopping after {duration:g} s")
+        click.echo("; ".join(parts))
+        sys.stdout.flush()
+        emu.run_forever(duration)
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        st = emu.stats()
+        emu.close()
+    bad = st["bad_length"] + st["bad_crc"] + st["bad_level"]
+    click.echo(
+        f"emulator stopped: {st['sim_time']:.1f} s simulated, {st['commands']} commands "
+        f"({bad} bad, {st['lost_in']} lost), {st['replies']} replies ({st['lost_out']} lost), "
+        f"{st['overruns']} overruns",
+        err=True,
+    )
