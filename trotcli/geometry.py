@@ -23,3 +23,18 @@ def yaw_of(quat) -> float:
 def wrap(a: float) -> float:
     """Angle wrapped to [-pi, pi)."""
     return (a + pi) % (2.0 * pi) - pi
+
+
+def quat_rotate(q, v) -> tuple[float, float, float]:
+    """v rotated by the unit quaternion q = (w, x, y, z) (body -> world for a trunk)."""
+    w, x, y, z = q
+    vx, vy, vz = v
+    # t = 2 (q_vec x v); v' = v + w t + q_vec x t
+    tx = 2.0 * (y * vz - z * vy)
+    ty = 2.0 * (z * vx - x * vz)
+    tz = 2.0 * (x * vy - y * vx)
+    return (
+        vx + w * tx + (y * tz - z * ty),
+        vy + w * ty + (z * tx - x * tz),
+        vz + w * tz + (x * ty - y * tx),
+    )

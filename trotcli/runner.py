@@ -21,6 +21,7 @@ from trotcli.mission.feasibility import make_tracker
 from trotcli.safety import Safety, SafetyConfig
 
 DONE, FELL, ABORTED, TRIPPED = "done", "fell", "aborted", "tripped"
+POSE_TIMEOUT = 0.1  # s without a pose-stream datagram before a path mission is stopped
 _NAN3 = (nan, nan, nan)
 
 
@@ -215,10 +216,14 @@ def run(
 
     if mission.reference is not None:
         log.reference_path([(r[1], r[2], 0.0) for r in mission.reference.sample(0.1)])
+    # a path needs a live pose: on hardware, a silent motion-capture stream is a fault
+    watch_pose = mission.reference is not None and getattr(backend, "has_pose_stream", False)
     status, reason = DONE, ""
     wall0 = time.perf_counter()
     state = backend.reset(commander.spawn_pose())
     event(0.0, "info", f"mission {mission.name} ({mission.kind}) starts: start-up", "start")
+    for text in getattr(backend, "warnings", lambda: [])():
+        event(0.0, "warning", text, "backend")
     zero = (0.0, 0.0, 0.0)
     every = max(1, int(round(0.1 / dt)))  # progress at 10 Hz of robot time
     mode = ""
@@ -284,6 +289,8 @@ def run(
                 status, reason = FELL, f"the robot fell at t = {tm:.2f} s: {why}"
                 event(t + dt, "error", reason, "fall")
                 break
+        if watch_pose and trotting and backend.pose_age > POSE_TIMEOUT:
+            guard.trip(t + dt, f"no pose for {backend.pose_age * 1e3:.0f} ms", kind="pose")
         if guard.tripped:
             status, reason = TRIPPED, f"safety trip at t = {tm:.2f} s: {guard.fault.reason}"
             event(t + dt, "error", reason, "abort")

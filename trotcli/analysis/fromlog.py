@@ -32,7 +32,9 @@ def run_data(d) -> RunData:
     cfg = d.config.get("mission", {})
     t_zero = float(cfg.get("t_zero", 0.0))
     tk = d.ticks
-    sel = tk.t >= t_zero - 1e-9
+    duration = float(cfg.get("duration", 0.0))
+    # the mission part: from mission time 0 to its end (after it, a robot is damped down)
+    sel = (tk.t >= t_zero - 1e-9) & (tk.t <= t_zero + duration + 1e-9)
     t = tk.t[sel] - t_zero
     quat, pos = tk.quat[sel], tk.pos[sel]
     yaw = yaw_from_quat(quat)
@@ -55,16 +57,16 @@ def run_data(d) -> RunData:
     events = [
         {"t": e.t - t_zero, "level": e.level, "text": e.text, "kind": e.kind} for e in d.events
     ]
-    backend = d.metadata.get("backend", "sim")
     period = 1.0 / float(d.config.get("robot", {}).get("controller", {}).get("rate", 500.0))
-    wall = None
-    if backend != "sim" and len(t) > 1:
-        wall = np.diff(tk.t[sel] + tk.t_lag[sel])
+    loop: dict | None = None
     dropped = 0
     for e in d.events:
-        if e.kind == "backend_stats":
+        if e.kind == "backend_stats":  # the backend's own counters, logged at the end
             with contextlib.suppress(ValueError, IndexError, AttributeError):
-                dropped = int(json.loads(e.text.split(":", 1)[1]).get("dropped", 0))
+                stats = json.loads(e.text.split(":", 1)[1])
+                dropped = sum(int(v) for k, v in stats.items() if k.startswith("dropped_"))
+                if "period_median" in stats:  # a wall-clock loop (the UDP backend)
+                    loop = stats
     return RunData(
         t=t,
         u=tk.u[sel],
@@ -75,8 +77,8 @@ def run_data(d) -> RunData:
         segments=segments,
         status=status_of(d.events, d.truncated),
         events=events,
-        wall_period=wall,
+        loop=loop,
         period=period,
         dropped=dropped,
-        duration=float(cfg.get("duration", 0.0)),
+        duration=duration,
     )

@@ -33,7 +33,7 @@ class RunData:
     segments: list[Segment] = field(default_factory=list)
     status: str = "done"
     events: list[dict] = field(default_factory=list)  # {t, level, kind, text}
-    wall_period: np.ndarray | None = None  # s between ticks on the wall clock (hardware)
+    loop: dict | None = None  # a wall-clock loop's counters (the UDP backend's stats)
     period: float = 0.002  # s, nominal control period
     dropped: int = 0  # datagrams dropped (UDP)
     duration: float = 0.0  # s, mission length
@@ -102,18 +102,20 @@ def tracking_metrics(d: RunData) -> dict:
 
 
 def timing_metrics(d: RunData) -> dict:
-    if d.wall_period is None or len(d.wall_period) == 0:
+    """The control loop's timing: a simulation steps exactly; a robot's loop reports its
+    period, overruns (late by more than a period) and cycles without a new state."""
+    if d.loop is None:
         return {"source": "simulated (fixed step)", "overruns": 0}
-    p = d.wall_period
-    over = int(np.sum(p > 1.5 * d.period))
+    lp = d.loop
     return {
         "source": "wall clock",
-        "period_median": float(np.median(p)),
-        "period_mean": float(np.mean(p)),
-        "period_std": float(np.std(p)),
-        "period_p99": float(np.percentile(p, 99)),
-        "period_max": float(np.max(p)),
-        "overruns": over,
+        "period_median": _num(lp.get("period_median")),
+        "period_p99": _num(lp.get("period_p99")),
+        "period_max": _num(lp.get("period_max")),
+        "overruns": int(lp.get("overruns", 0)),
+        "stale_cycles": int(lp.get("stale_cycles", 0)),
+        "cycles": int(lp.get("cycles", 0)),
+        "max_state_age": _num(lp.get("max_state_age")),
     }
 
 
@@ -151,7 +153,7 @@ def flatten(m: dict) -> dict[str, float]:
         "dropped_packets": m["dropped_packets"],
     }
     for k, v in m["timing"].items():
-        if k.startswith("period_"):
+        if k != "source" and v is not None:
             flat[f"timing.{k}"] = v
     for axis, stats in m.get("tracking", {}).items():
         for stat, v in stats.items():

@@ -23,6 +23,10 @@ class ErrorStats:
 
     @staticmethod
     def of(t: np.ndarray, e: np.ndarray) -> ErrorStats:
+        """Statistics of the finite samples (a log's ticks after the mission ends, while the
+        robot is damped down, have no reference)."""
+        ok = np.isfinite(e)
+        t, e = t[ok], e[ok]
         if len(e) == 0:
             nan = float("nan")
             return ErrorStats(nan, nan, nan, nan, nan, nan, nan)

@@ -50,6 +50,7 @@ from typing import NamedTuple
 from trotcli.backends.unitree_wire import FrameError
 from trotcli.control.kinematics import fk_jacobian
 from trotcli.control.types import STANCE, STAND
+from trotcli.geometry import quat_rotate
 from trotcli.robot import Robot
 
 __all__ = [
@@ -107,20 +108,6 @@ def quat_mul(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, floa
         aw * bx + ax * bw + ay * bz - az * by,
         aw * by - ax * bz + ay * bw + az * bx,
         aw * bz + ax * by - ay * bx + az * bw,
-    )
-
-
-def quat_rotate(q: Sequence[float], v: Sequence[float]) -> tuple[float, float, float]:
-    """v rotated by the unit quaternion q (body -> world for a trunk orientation)."""
-    w, x, y, z = q
-    vx, vy, vz = v
-    tx = 2.0 * (y * vz - z * vy)
-    ty = 2.0 * (z * vx - x * vz)
-    tz = 2.0 * (x * vy - y * vx)
-    return (
-        vx + w * tx + (y * tz - z * ty),
-        vy + w * ty + (z * tx - x * tz),
-        vz + w * tz + (x * ty - y * tx),
     )
 
 

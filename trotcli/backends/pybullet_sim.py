@@ -44,24 +44,10 @@ import pybullet_data  # noqa: E402
 from pybullet_utils.bullet_client import BulletClient  # noqa: E402
 
 from trotcli.control.types import JointCommand, RobotState  # noqa: E402
+from trotcli.geometry import quat_rotate  # noqa: E402
 from trotcli.robot import JOINT_NAMES, LEG_NAMES, Robot  # noqa: E402
 
 _URDF_JOINT = {"hip": "hip_joint", "thigh": "upper_joint", "calf": "lower_joint"}
-
-
-def quat_rotate(q, v):
-    """Rotate v by unit quaternion q = (w, x, y, z)."""
-    w, x, y, z = q
-    vx, vy, vz = v
-    # t = 2 (q_vec x v); v' = v + w t + q_vec x t
-    tx = 2.0 * (y * vz - z * vy)
-    ty = 2.0 * (z * vx - x * vz)
-    tz = 2.0 * (x * vy - y * vx)
-    return (
-        vx + w * tx + (y * tz - z * ty),
-        vy + w * ty + (z * tx - x * tz),
-        vz + w * tz + (x * ty - y * tx),
-    )
 
 
 class PyBulletBackend:

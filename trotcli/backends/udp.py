@@ -281,6 +281,18 @@ class UdpBackend:
         """s since the newest pose-stream datagram (inf without a :class:`UdpPoseSource`)."""
         return self.pose.age() if isinstance(self.pose, UdpPoseSource) else math.inf
 
+    @property
+    def has_pose_stream(self) -> bool:
+        return isinstance(self.pose, UdpPoseSource)
+
+    def warnings(self) -> list[str]:
+        """What the run should say once, at the start (e.g. that odometry drifts)."""
+        if isinstance(self.pose, LegOdometry):
+            return [self.pose.warning()]
+        if self.pose is None:
+            return ["no pose source: the trunk's world position is unknown (reported as 0)"]
+        return []
+
     def reset(self, start: tuple[float, float, float] | None = None) -> RobotState:
         """Connect: send zero-torque frames at ``rate`` until a valid LowState arrives (and,
         with a :class:`UdpPoseSource`, a first pose). Returns the first state (t = 0).

@@ -1,36 +1,59 @@
-"""`trot run MISSION`: run a mission on the simulator (or the robot), log it, summarise it."""
+"""`trot run MISSION`: run a mission on the simulator or the robot, log it, summarise it."""
 
 from __future__ import annotations
 
+import json
 import signal
+import warnings
 from pathlib import Path
 
 import click
 
 from trotcli.analysis.summary import format_run_summary
-from trotcli.cli.common import Progress
+from trotcli.cli.common import EXIT_BAD_INPUT, EXIT_FAILED, Progress
 from trotcli.log.runlog import log_path, open_run_log
 from trotcli.mission import load_mission
 from trotcli.runner import StopFlag, mission_t_zero, run
+from trotcli.safety import SafetyConfig
+
+
+def _pose_source(spec: str, sender: str | None, robot):
+    """odometry | udp:PORT (a mocap bridge streaming to this PC) | none."""
+    from trotcli.backends.pose import LegOdometry, OdometryDriftWarning, UdpPoseSource
+
+    if spec == "odometry":
+        with warnings.catch_warnings():  # said once, as an event and on stderr, by run
+            warnings.simplefilter("ignore", OdometryDriftWarning)
+            return LegOdometry(robot)
+    if spec == "none":
+        return None
+    if spec.startswith("udp:"):
+        host, _, port = spec[4:].rpartition(":")
+        try:
+            port_n = int(port)
+        except ValueError:
+            raise click.BadParameter(
+                f"'{spec}': PORT must be a number", param_hint="--pose-source"
+            ) from None
+        return UdpPoseSource((host or "0.0.0.0", port_n), sender=sender or None)
+    raise click.BadParameter(
+        f"'{spec}': use odometry, udp:PORT or none", param_hint="--pose-source"
+    )
 
 
 @click.command("run")
 @click.argument("mission", type=click.Path(dir_okay=False, path_type=Path))
 @click.option(
     "--backend",
-    type=click.Choice(["sim"]),
+    type=click.Choice(["sim", "udp"]),
     default="sim",
     show_default=True,
-    help="Where to run: sim = PyBullet (embedded).",
+    help="sim = PyBullet (embedded); udp = a Unitree A1 over its low-level protocol.",
 )
-@click.option("--gui", is_flag=True, help="Open the PyBullet window to watch (implies --realtime).")
-@click.option("--realtime", is_flag=True, help="Pace the simulation to the wall clock.")
+@click.option("--gui", is_flag=True, help="sim: open the PyBullet window (implies --realtime).")
+@click.option("--realtime", is_flag=True, help="sim: pace the simulation to the wall clock.")
 @click.option(
-    "--seed",
-    type=int,
-    default=0,
-    show_default=True,
-    help="Seed for the simulator's initial-pose jitter.",
+    "--seed", type=int, default=0, show_default=True, help="sim: seed for the initial-pose jitter."
 )
 @click.option(
     "--out",
@@ -40,31 +63,133 @@ from trotcli.runner import StopFlag, mission_t_zero, run
     help="Folder for the run's log.",
 )
 @click.option("--quiet", "-q", is_flag=True, help="No progress bar.")
+@click.option(
+    "--robot-ip",
+    default="192.168.123.10",
+    show_default=True,
+    help="udp: the A1's motion-control board (127.0.0.1 for trot sim-robot).",
+)
+@click.option("--robot-port", type=int, default=8007, show_default=True, help="udp")
+@click.option("--local-ip", default="0.0.0.0", show_default=True, help="udp: address to bind.")
+@click.option("--local-port", type=int, default=8080, show_default=True, help="udp")
+@click.option(
+    "--pose-source",
+    default="odometry",
+    show_default=True,
+    help="udp: where the trunk's world pose comes from: odometry (legs + IMU; drifts), "
+    "udp:PORT (a motion-capture stream, README 'Pose stream'), or none.",
+)
+@click.option("--pose-sender", default=None, help="udp: accept pose datagrams only from this IP.")
+@click.option(
+    "--connect-timeout",
+    type=float,
+    default=2.0,
+    show_default=True,
+    help="udp: give up if the robot has not answered within this many seconds.",
+)
+@click.option(
+    "--dry-run",
+    is_flag=True,
+    help="Run everything, but every frame sent is zero torque (first contact).",
+)
+@click.option(
+    "--hung",
+    is_flag=True,
+    help="The robot hangs in the air: soft gains, no feed-forward, 5 N·m cap.",
+)
+@click.option(
+    "--power-level",
+    type=click.IntRange(1, 10),
+    default=None,
+    help="Power protection, 100 W per level [default: 10; 1 with --hung/--dry-run].",
+)
 def run_cmd(
-    mission: Path, backend: str, gui: bool, realtime: bool, seed: int, out: Path, quiet: bool
+    mission: Path,
+    backend: str,
+    gui: bool,
+    realtime: bool,
+    seed: int,
+    out: Path,
+    quiet: bool,
+    robot_ip: str,
+    robot_port: int,
+    local_ip: str,
+    local_port: int,
+    pose_source: str,
+    pose_sender: str | None,
+    connect_timeout: float,
+    dry_run: bool,
+    hung: bool,
+    power_level: int | None,
 ) -> None:
     """Run MISSION (a YAML file), log it to OUT, print a summary.
 
-    Exit code 0 when the mission completes, 1 when it fails (the robot fell or the run was
-    stopped), 2 for bad input.
+    Every joint command passes the safety layer (limits, watchdog, power and tilt trips to
+    damping). Ctrl-C or SIGTERM end the mission: damping for about a second, then stop.
+    Exit code 0 when the mission completes, 1 when it fails (fell, tripped, stopped, or the
+    robot does not answer), 2 for bad input.
     """
     m = load_mission(mission)
-    from trotcli.backends.pybullet_sim import PyBulletBackend
+    if dry_run and hung:
+        raise click.UsageError("--dry-run and --hung exclude each other")
+    safety = SafetyConfig(
+        mode="dry_run" if dry_run else ("hung" if hung else "normal"), power_level=power_level
+    )
+    if backend == "sim":
+        from trotcli.backends.pybullet_sim import PyBulletBackend
 
+        be = PyBulletBackend(m.robot, gui=gui, realtime=realtime, seed=seed)
+        where = "sim"
+    else:
+        from trotcli.backends.udp import BackendError, UdpBackend
+
+        pose = _pose_source(pose_source, pose_sender, m.robot)
+        try:
+            be = UdpBackend(
+                m.robot,
+                robot_addr=(robot_ip, robot_port),
+                local_addr=(local_ip, local_port),
+                pose=pose,
+                connect_timeout=connect_timeout,
+            )
+        except BackendError as exc:
+            click.echo(f"trot: error: {exc}", err=True)
+            raise SystemExit(EXIT_BAD_INPUT) from None
+        where = f"udp {robot_ip}:{robot_port}"
+        click.echo(
+            f"trot: commanding a real robot at {robot_ip}:{robot_port} "
+            f"({safety.mode} mode, power limit {safety.power_limit:g} W); Ctrl-C damps "
+            "it and stops",
+            err=True,
+        )
     path = log_path(out, m.name)
     click.echo(f"log: {path}", err=True)
-    be = PyBulletBackend(m.robot, gui=gui, realtime=realtime, seed=seed)
-    log = open_run_log(path, m, t_zero=mission_t_zero(m), backend=backend, seed=seed)
-    result = run_logged(m, be, log, quiet=quiet)
-    click.echo(format_run_summary(m, result, backend))
+    log = open_run_log(
+        path,
+        m,
+        t_zero=mission_t_zero(m),
+        backend=backend,
+        seed=seed,
+        safety_mode=safety.mode,
+        robot_addr=f"{robot_ip}:{robot_port}" if backend == "udp" else "",
+    )
+    try:
+        result = run_logged(m, be, log, quiet=quiet, safety=safety)
+    except Exception as exc:
+        if type(exc).__name__ != "BackendError":
+            raise
+        click.echo(f"trot: error: {exc}", err=True)
+        raise SystemExit(EXIT_FAILED) from None
+    click.echo(format_run_summary(m, result, where))
     click.echo(f"log: {path}")
     if result.status != "done":
         click.echo(f"trot: mission failed: {result.reason}", err=True)
     raise SystemExit(result.exit_code)
 
 
-def run_logged(m, be, log, *, quiet: bool = True, label: str | None = None):
-    """Run with Ctrl-C / SIGTERM ending the mission cleanly; the log is always finished."""
+def run_logged(m, be, log, *, quiet: bool = True, label: str | None = None, safety=None):
+    """Run with Ctrl-C / SIGTERM ending the mission cleanly; the log is always finished,
+    with the backend's counters as a last event."""
     stop = StopFlag()
     previous = {
         s: signal.signal(s, lambda n, f: stop.set(signal.Signals(n).name))
@@ -73,12 +198,21 @@ def run_logged(m, be, log, *, quiet: bool = True, label: str | None = None):
     progress = Progress(label or m.name, enabled=None if not quiet else False)
     result = None
     try:
-        result = run(m, be, progress=progress, stop=stop, log=log)
+        result = run(m, be, progress=progress, stop=stop, log=log, safety=safety)
     finally:
         progress.close()
-        be.close()
-        for s, h in previous.items():
-            signal.signal(s, h)
-        reason = result.reason or result.status if result is not None else "crashed"
-        log.close(reason)
+        try:
+            stats = be.stats()
+            log.event(
+                result.t_robot if result else 0.0,
+                "info",
+                f"backend_stats: {json.dumps(stats, default=str)}",
+                "backend_stats",
+            )
+        finally:
+            be.close()
+            for s, h in previous.items():
+                signal.signal(s, h)
+            reason = (result.reason or result.status) if result is not None else "crashed"
+            log.close(reason)
     return result

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import signal
 import sys
+from pathlib import Path
 from typing import Any
 
 import click
@@ -117,6 +118,13 @@ def _start(text: str | None) -> tuple[float, float, float] | None:
     help="Spawn pose (m, m, rad); default 0,0,0.",
 )
 @click.option(
+    "--mission",
+    "mission_path",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Spawn where this path mission (frame: world) starts, as `trot run` in sim would.",
+)
+@click.option(
     "--duration",
     type=float,
     default=None,
@@ -141,6 +149,7 @@ def sim_robot_cmd(
     pose_port: int | None,
     pose_rate: float,
     start_text: str | None,
+    mission_path: Path | None,
     duration: float | None,
 ) -> None:
     """Emulate an A1 on the low-level UDP protocol (LowCmd in, LowState out, 500 Hz), backed by
@@ -174,6 +183,16 @@ def sim_robot_cmd(
     if duration is not None and not 0.0 < duration < 1e9:
         raise _Fail(f"--duration {duration:g}: must be > 0 s")
     start = _start(start_text)
+    if mission_path is not None:
+        if start is not None:
+            raise _Fail("--start and --mission exclude each other")
+        from trotcli.mission import load_mission
+        from trotcli.runner import make_commander
+
+        try:
+            start = make_commander(load_mission(mission_path)).spawn_pose()
+        except InputError as e:
+            raise _Fail(str(e)) from None
 
     from trotcli.backends.emulator import Emulator, Faults
     from trotcli.robot import find_robot, load_robot, with_overrides
