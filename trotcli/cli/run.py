@@ -157,7 +157,7 @@ def run_cmd(
             raise SystemExit(EXIT_BAD_INPUT) from None
         where = f"udp {robot_ip}:{robot_port}"
         click.echo(
-            f"trot: commanding a real robot at {robot_ip}:{robot_port} "
+            f"trot: commanding the A1 at {robot_ip}:{robot_port} "
             f"({safety.mode} mode, power limit {safety.power_limit:g} W); Ctrl-C damps "
             "it and stops",
             err=True,
