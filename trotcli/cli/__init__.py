@@ -13,6 +13,7 @@ from trotcli.cli.replay import replay_cmd
 from trotcli.cli.run import run_cmd
 from trotcli.cli.sim_robot import sim_robot_cmd
 from trotcli.cli.validate import validate_cmd
+from trotcli.cli.view import view_cmd
 
 
 @click.group(cls=TrotGroup, context_settings={"help_option_names": ["-h", "--help"]})
@@ -31,3 +32,4 @@ main.add_command(check_cmd)
 main.add_command(replay_cmd)
 main.add_command(recover_cmd)
 main.add_command(sim_robot_cmd)
+main.add_command(view_cmd)

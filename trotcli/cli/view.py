@@ -1,0 +1,85 @@
+"""`trot view LOG`: the run in the Rerun viewer, laid out for trot; or one .rrd to open later."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import NoReturn
+
+import click
+
+from trotcli.cli.common import EXIT_BAD_INPUT, EXIT_FAILED
+from trotcli.log.errors import LogError
+
+FLUSH_TIMEOUT = 120.0  # s: a viewer that stops reading must not hang `trot view`
+
+
+@click.command("view")
+@click.argument("log", type=click.Path(path_type=Path))
+@click.option(
+    "--export",
+    "export",
+    type=click.Path(dir_okay=False, path_type=Path),
+    metavar="FILE.rrd",
+    help="Write one .rrd file with the data and the layout instead; `rerun FILE.rrd` opens it.",
+)
+@click.option(
+    "--connect",
+    "url",
+    metavar="URL",
+    help="Send to the viewer already running at URL (e.g. rerun+http://127.0.0.1:9876/proxy) "
+    "instead of starting one.",
+)
+def view_cmd(log: Path, export: Path | None, url: str | None) -> None:
+    """Show LOG (a trot .mcap) in the Rerun viewer: the robot walking along its reference
+    path, the walked path, command vs measured velocity, tracking errors, joint torques and
+    the events, on the run's robot time.
+
+    Starts a viewer (or uses the one already running), sends the log and returns; the viewer
+    stays open. Without a display, use --export and open the file where there is one.
+    Exit code 0 on success, 1 when the viewer cannot be started or reached, 2 for bad input
+    (a missing or unreadable log, a bad export name). Never prompts.
+    """
+    # Rerun is imported here, not at the top: `trot --help` and the other verbs stay quick.
+    from trotcli.log import viewer
+
+    try:
+        viewer.open_log(log)  # a bad log is reported before anything else is tried
+        if export is not None:
+            viewer.check_export(export)
+    except (LogError, ValueError) as exc:
+        _fail(str(exc), EXIT_BAD_INPUT)
+    if export is not None:
+        try:
+            viewer.view(log, export=export)
+        except (LogError, ValueError) as exc:
+            _fail(str(exc), EXIT_BAD_INPUT)
+        except Exception as exc:  # Rerun's errors are plain exceptions
+            _fail(f"{export}: could not write the recording ({_first_line(exc)})", EXIT_FAILED)
+        click.echo(f"rrd: {export}  (open it with: rerun {export})")
+        return
+    if url is None and not viewer.display_available():
+        _fail(
+            "no display to open the Rerun viewer on (DISPLAY and WAYLAND_DISPLAY are unset); "
+            "use --export FILE.rrd and open the file where there is a screen, or --connect URL",
+            EXIT_FAILED,
+        )
+    if url is None and viewer.rerun_executable() is None:
+        _fail("the `rerun` viewer is not installed (pip install rerun-sdk==0.41.*)", EXIT_FAILED)
+    try:
+        viewer.view(log, spawn=url is None, url=url, flush_timeout=FLUSH_TIMEOUT)
+    except (LogError, ValueError) as exc:
+        _fail(str(exc), EXIT_BAD_INPUT)
+    except Exception as exc:
+        where = url or "a new viewer"
+        _fail(f"could not send {log} to {where} ({_first_line(exc)})", EXIT_FAILED)
+    click.echo(f"{log}: sent to the Rerun viewer" + (f" at {url}" if url else ""))
+
+
+def _fail(message: str, code: int) -> NoReturn:
+    click.echo(f"trot: error: {message}", err=True)
+    raise SystemExit(code)
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__

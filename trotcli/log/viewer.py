@@ -1,0 +1,490 @@
+"""Open a trot log in the Rerun viewer, laid out for trot: robot, path, plots, events.
+
+    view("logs/run.mcap")                              # spawn (or reuse) a viewer
+    view("logs/run.mcap", export=Path("run.rrd"))      # one file: `rerun run.rrd`
+
+Why not just ``rerun run.mcap``? Rerun 0.41 shows the robot, the reference path and the events
+of a trot log by itself, but it never plots the fields of trot's own protobuf messages
+(``trot.Tick``, ``trot.Step``: it decodes them by reflection into one struct component), and
+``rerun run.mcap layout.rbl`` does not apply a layout. So this module reads the MCAP with
+Rerun's own reader (:class:`rerun.chunk.McapReader`, the decoders of ``rerun mcap convert``),
+derives real ``Scalars`` from the fields to plot with lenses, and sends everything, after
+:func:`blueprint`, to one recording stream: a viewer, or an .rrd file that carries the layout.
+
+The recording holds the log's own entities (``/tf``, ``/tf_static``, the URDF's
+``/<robot>/visual_geometries/...``, ``/reference_path``, ``/events``, ``/tick``, ``/step``,
+``/pose/*``, ``/__mcap_metadata``...) unchanged, every temporal one also on a ``robot_time``
+timeline (the run's robot time, a duration from 0, where MCAP only gives the wall clock), plus
+these derived entities:
+
+=============================  =========  ============================================
+entity                         archetype  from
+=============================  =========  ============================================
+/plots/velocity/{vx,vy,omega}  Scalars    /step v_meas[i] (measured), u[i] (command)
+/plots/error/position          Scalars    /step err[0], err[1]: e_x, e_y (m)
+/plots/error/yaw               Scalars    /step err[2]: e_yaw (rad); NaN = not tracking
+/plots/torque/{FR,FL,RR,RL}    Scalars    /tick tau of the leg's hip, thigh, calf (N·m)
+/path/actual                   Points3D   /step act (x, y), frame ``world``: walked path
+=============================  =========  ============================================
+
+The lens selectors (``.u[0]``) and the blueprint are the parts of Rerun 0.41 marked unstable:
+:func:`lenses` and :func:`blueprint` are the places to adapt when Rerun changes.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+import uuid
+from pathlib import Path
+from urllib.parse import urlsplit
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+import rerun as rr
+import rerun.blueprint as rrb
+from rerun.blueprint.encodings import TextLogColumn
+from rerun.chunk import Chunk, DeriveLens, McapReader, Selector
+
+from trotcli.log.errors import LogError
+from trotcli.robot import JOINT_NAMES, LEG_NAMES
+
+APP_ID = "trot"
+LOG_TIME = "message_log_time"  # Rerun's timeline of the MCAP log time (wall clock, ns)
+TIMELINE = "robot_time"  # added here: LOG_TIME minus the run's start, a duration
+
+# What a file must have to be a trot log worth viewing: topic -> schema name.
+REQUIRED = {"/tick": "trot.Tick", "/step": "trot.Step"}
+TICK = "trot.Tick:message"  # the struct component Rerun decodes a trot.Tick into
+STEP = "trot.Step:message"
+
+VIEWER_PORT = 9876  # Rerun's default: a viewer the user already runs is reused
+VIEWER_LOG = Path(tempfile.gettempdir()) / "trot-rerun-viewer.log"  # a spawned viewer's output
+
+PLOTS = "/plots"
+VELOCITY = {"vx": ("v_x", "m/s"), "vy": ("v_y", "m/s"), "omega": ("ω", "rad/s")}
+POSITION_ERROR = f"{PLOTS}/error/position"
+YAW_ERROR = f"{PLOTS}/error/yaw"
+TORQUE = f"{PLOTS}/torque"
+ACTUAL_PATH = "/path/actual"
+PATH_Z = 0.005  # m: the walked path just above the ground grid, which would hide it
+MIN_FRAMED = 1.0  # m: the 3D camera frames at least this half-width (the robot is 0.4 m long)
+
+COMMAND_COLOR = (120, 170, 255)
+MEASURED_COLOR = (255, 150, 60)
+ERROR_COLORS = [(230, 80, 80), (80, 200, 120), (180, 120, 255)]  # e_x, e_y, e_yaw
+JOINT_COLORS = [(240, 190, 60), (80, 160, 240), (230, 80, 80)]  # hip, thigh, calf
+ACTUAL_PATH_COLOR = (90, 170, 255)  # the robot is orange and /reference_path green
+
+
+def velocity_entity(name: str) -> str:
+    return f"{PLOTS}/velocity/{name}"
+
+
+def torque_entity(leg: str) -> str:
+    return f"{TORQUE}/{leg}"
+
+
+Bounds = tuple[tuple[float, float], tuple[float, float]]  # ((x_min, y_min), (x_max, y_max)), m
+
+
+def blueprint(bounds: Bounds | None = None) -> rrb.Blueprint:
+    """The layout: the robot in the world on the left, events under it, plots on the right.
+
+    ``bounds``: the ground area the 3D view's camera frames, from above at an angle (the
+    paths of :func:`path_bounds`); None leaves the camera to Rerun, which looks at the whole
+    scene from afar.
+
+    Views, by name (class): "Robot (world)" (Spatial3DView in frame ``world``: the URDF model
+    posed by /tf, the reference path, the walked path so far); "Events" (TextLogView of
+    /events); "v_x command vs measured [m/s]", "v_y ...", "ω ... [rad/s]", "Position error
+    [m]", "Yaw error [rad]", "FR torques [N·m]" ... "RL torques [N·m]" (TimeSeriesView, of the
+    entities :func:`lenses` derives). The time panel shows :data:`TIMELINE`.
+    """
+    robot = rrb.Spatial3DView(
+        name="Robot (world)",
+        origin="/",
+        # Everything spatial; the raw messages and the plots are not for this view.
+        contents=[
+            "+ /**",
+            f"- {PLOTS}/**",
+            "- /tick",
+            "- /step",
+            "- /events",
+            "- /robot_description",
+            "- /__mcap_*/**",
+        ],
+        spatial_information=rrb.SpatialInformation(
+            target_frame="world", axes=rr.ViewCoordinates.RIGHT_HAND_Z_UP
+        ),
+        eye_controls=_eye(bounds) if bounds is not None else None,
+        # The walked path accumulates up to the time cursor (the rest is latest-at). An
+        # override replaces the entity's automatic visualizers, so its Points3D is named too.
+        overrides={
+            ACTUAL_PATH: [
+                rrb.VisibleTimeRanges(
+                    rrb.VisibleTimeRange(
+                        TIMELINE,
+                        start=rrb.TimeRangeBoundary.infinite(),
+                        end=rrb.TimeRangeBoundary.cursor_relative(),
+                    )
+                ),
+                rr.Points3D.from_fields().visualizer(),
+            ]
+        },
+    )
+    events = rrb.TextLogView(
+        name="Events",
+        origin="/events",
+        columns=rrb.TextLogColumns(
+            timeline_columns=[TIMELINE],
+            # A single entity: its path column would only take room.
+            text_log_columns=[
+                TextLogColumn("loglevel"),
+                TextLogColumn("body"),
+                TextLogColumn("entitypath", visible=False),
+            ],
+        ),
+    )
+    velocity = [
+        _plot(f"{label} command vs measured [{unit}]", velocity_entity(name))
+        for name, (label, unit) in VELOCITY.items()
+    ]
+    errors = rrb.Horizontal(
+        _plot("Position error [m]", POSITION_ERROR), _plot("Yaw error [rad]", YAW_ERROR)
+    )
+    torques = rrb.Grid(
+        *(_plot(f"{leg} torques [N·m]", torque_entity(leg)) for leg in LEG_NAMES),
+        grid_columns=2,
+    )
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(robot, events, row_shares=[4, 1]),
+            rrb.Vertical(*velocity, errors, torques, row_shares=[1, 1, 1, 1.2, 2.4]),
+            column_shares=[11, 9],
+        ),
+        rrb.TimePanel(timeline=TIMELINE, state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.BlueprintPanel(state="collapsed"),
+        auto_views=False,  # only these views: none for /tick, /robot_description...
+    )
+
+
+def _eye(bounds: Bounds) -> rrb.EyeControls3D:
+    """A camera behind (-y) and above the area's centre, as far as the area is large (found
+    by looking at screenshots: the whole path in view, the robot big enough to see)."""
+    (x0, y0), (x1, y1) = bounds
+    cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+    r = max((x1 - x0) / 2, (y1 - y0) / 2, MIN_FRAMED)
+    return rrb.EyeControls3D(
+        kind=rrb.Eye3DKind.Orbital,
+        position=[cx + 0.2 * r, cy - 1.45 * r, 1.0 * r],
+        look_target=[cx, cy, -0.1 * r],
+        eye_up=[0.0, 0.0, 1.0],
+    )
+
+
+def _plot(name: str, origin: str) -> rrb.TimeSeriesView:
+    """A time series view of one derived entity, over the whole run."""
+    return rrb.TimeSeriesView(
+        name=name,
+        origin=origin,
+        # Rerun's default x range is a window around the time cursor; show the whole run.
+        axis_x=rrb.TimeAxis(
+            view_range=rr.TimeRange(
+                start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.infinite()
+            )
+        ),
+        plot_legend=rrb.PlotLegend(corner=rrb.Corner2D.LeftTop),
+    )
+
+
+def lenses() -> list[DeriveLens]:
+    """The lenses that turn fields of /step and /tick into the plotted entities."""
+    out = [
+        DeriveLens(STEP, output_entity=velocity_entity(name)).to_scalars(f"v_meas[{i}]", f"u[{i}]")
+        for i, name in enumerate(VELOCITY)
+    ]
+    out.append(DeriveLens(STEP, output_entity=POSITION_ERROR).to_scalars("err[0]", "err[1]"))
+    out.append(DeriveLens(STEP, output_entity=YAW_ERROR).to_scalars("err[2]"))
+    n = len(JOINT_NAMES)
+    out += [
+        DeriveLens(TICK, output_entity=torque_entity(leg)).to_scalars(
+            *(f"tau[{n * i + j}]" for j in range(n))
+        )
+        for i, leg in enumerate(LEG_NAMES)
+    ]
+    out.append(
+        DeriveLens(STEP, output_entity=ACTUAL_PATH).to_component(
+            rr.Points3D.descriptor_positions(),
+            Selector(".act").pipe(_planar_points),
+            cast_to="auto",
+        )
+    )
+    return out
+
+
+def styles() -> list[tuple[str, rr.AsComponents]]:
+    """Static (entity, archetype): names, colours, sizes and frames of the derived entities."""
+    out: list[tuple[str, rr.AsComponents]] = [
+        # Measured first, so that the command is drawn over it.
+        (
+            velocity_entity(name),
+            _lines([f"{label} measured", f"{label} command"], [MEASURED_COLOR, COMMAND_COLOR]),
+        )
+        for name, (label, _) in VELOCITY.items()
+    ]
+    out.append((POSITION_ERROR, _lines(["e_x", "e_y"], ERROR_COLORS[:2])))
+    out.append((YAW_ERROR, _lines(["e_yaw"], ERROR_COLORS[2:])))
+    out += [
+        (torque_entity(leg), _lines([f"{leg}_{j}" for j in JOINT_NAMES], JOINT_COLORS))
+        for leg in LEG_NAMES
+    ]
+    out.append((ACTUAL_PATH, rr.Points3D.from_fields(colors=[ACTUAL_PATH_COLOR], radii=[0.012])))
+    # In the world frame, like /reference_path. Static, not a per-row lens output: with that,
+    # the viewer reported "no transform path" to the world at some cursor times.
+    out.append((ACTUAL_PATH, rr.CoordinateFrame("world")))
+    return out
+
+
+def view(
+    log_path: str | Path,
+    *,
+    export: str | Path | None = None,
+    spawn: bool = True,
+    url: str | None = None,
+    flush_timeout: float = 120.0,
+) -> Path | None:
+    """Show a trot log in Rerun laid out by :func:`blueprint`, or export it to one .rrd file.
+
+    - ``export``: write the recording and its layout to this .rrd (``rerun FILE.rrd`` opens it
+      laid out). Written under a temporary name first, so a failure leaves no half file.
+      Returns the path.
+    - otherwise ``spawn=True`` starts a viewer (:func:`spawn_viewer`; or uses the one already
+      listening on Rerun's port 9876; ``url`` is ignored), ``spawn=False`` connects to the
+      viewer at ``url`` (Rerun's default if None; ConnectionError if nothing listens there).
+      Waits at most ``flush_timeout`` s for the viewer to take the data, then returns None;
+      the viewer keeps running.
+
+    Raises :class:`LogError` (one line, naming the file) for a missing file, a file that is not
+    MCAP, or an MCAP file that is not a trot log, and ValueError for an export path that is
+    not an .rrd in an existing folder. A log cut short by a crash is shown up to where it ends.
+    """
+    log_path = Path(log_path)
+    reader = open_log(log_path)
+    if export is not None:
+        export = Path(export)
+        check_export(export)
+    start_ns = _start_ns(log_path, reader)
+    bounds = path_bounds(log_path)
+    rec = rr.RecordingStream(APP_ID, recording_id=uuid.uuid4())
+    if export is not None:
+        tmp = export.with_name(f".{export.name}.{os.getpid()}.tmp")
+        try:
+            rec.save(tmp)
+            _send(rec, reader, log_path, start_ns, bounds)
+            rec.flush()
+            rec.disconnect()  # finishes the file: footer and manifest
+            tmp.replace(export)
+        finally:
+            tmp.unlink(missing_ok=True)
+        return export
+    if spawn:
+        spawn_viewer(VIEWER_PORT)
+        url = f"rerun+http://127.0.0.1:{VIEWER_PORT}/proxy"
+    else:
+        # Rerun's client would retry until the flush times out, then drop the data quietly.
+        parts = urlsplit(url or f"rerun+http://127.0.0.1:{VIEWER_PORT}/proxy")
+        host, port = parts.hostname or "127.0.0.1", parts.port or VIEWER_PORT
+        if not _listening(port, host):
+            raise ConnectionError(f"no Rerun viewer listening on {host}:{port}")
+    rec.connect_grpc(url)
+    _send(rec, reader, log_path, start_ns, bounds)
+    rec.flush(timeout_sec=flush_timeout)
+    return None
+
+
+def check_export(path: Path) -> None:
+    """ValueError (one line) for an export path that would not make an .rrd to open."""
+    if path.suffix != ".rrd":
+        raise ValueError(f"{path}: the export must end in .rrd (rerun opens files by extension)")
+    if not path.parent.is_dir():
+        raise ValueError(f"{path}: no such directory {path.parent}")
+
+
+def open_log(path: Path) -> McapReader:
+    """Rerun's reader on a trot log, or :class:`LogError` saying why the file is not one."""
+    if not path.exists():
+        raise LogError(f"{path}: no such file")
+    if not path.is_file():
+        raise LogError(f"{path}: not a file")
+    try:
+        # recover: a log cut short by a crash has no summary; Rerun rebuilds it by a scan
+        # (healthy files are unaffected).
+        reader = McapReader(path, recover=True)
+        info = reader.info()
+    except Exception as exc:  # Rerun raises plain exceptions, with multi-line text
+        raise LogError(f"{path}: not a readable MCAP file ({_first_line(exc)})") from None
+    schema_of = {c.topic: c.schema.name if c.schema else None for c in info.channels}
+    for topic, schema in REQUIRED.items():
+        if schema_of.get(topic) != schema:
+            raise LogError(f"{path}: not a trot log (no {topic} channel of {schema} messages)")
+    if info.message_count == 0:  # None: unknown (a recovered summary may not say)
+        raise LogError(f"{path}: trot log without messages")
+    return reader
+
+
+def spawn_viewer(port: int = VIEWER_PORT, timeout: float = 20.0) -> None:
+    """Start a detached Rerun viewer listening on ``port``, unless one already does.
+
+    Not ``rr.spawn``: its viewer inherits our stdout and stderr, so ``trot view | less`` or a
+    test capturing the output would wait for the viewer to be closed. This one starts with
+    the same arguments, in its own session, writing its output to :data:`VIEWER_LOG`.
+    RuntimeError if there is no ``rerun`` or it does not listen within ``timeout`` s.
+    """
+    if _listening(port):
+        return
+    exe = rerun_executable()
+    if exe is None:
+        raise RuntimeError("no `rerun` executable (pip install rerun-sdk==0.41.*)")
+    args = [
+        exe,
+        f"--port={port}",
+        "--memory-limit=75%",
+        "--server-memory-limit=1GiB",
+        "--expect-data-soon",
+        "--hide-welcome-screen",
+    ]
+    with VIEWER_LOG.open("ab") as out:
+        proc = subprocess.Popen(
+            args,
+            stdin=subprocess.DEVNULL,
+            stdout=out,
+            stderr=out,
+            start_new_session=True,  # outlives `trot view`, and Ctrl-C in its terminal
+            env={**os.environ, "RERUN_APP_ONLY": "true"},  # as rr.spawn: no analytics prompt
+        )
+    deadline = time.monotonic() + timeout
+    while not _listening(port):
+        if proc.poll() is not None:
+            raise RuntimeError(f"the viewer exited with code {proc.returncode}, see {VIEWER_LOG}")
+        if time.monotonic() > deadline:
+            raise RuntimeError(f"the viewer did not listen on port {port} in {timeout:.0f} s")
+        time.sleep(0.1)
+
+
+def path_bounds(path: Path) -> Bounds | None:
+    """The (x, y) box of a log's reference path and walked path (/step act), None if empty.
+
+    Reads only those two topics with Rerun's reader (a few hundred messages: ~0.1 s).
+    """
+    points = []
+    reader = McapReader(path, recover=True, include_topic_regex=["^/reference_path$", "^/step$"])
+    for chunk in reader.stream():
+        batch = chunk.to_record_batch()
+        if "Points3D:positions" in batch.schema.names:
+            for row in batch.column("Points3D:positions").to_pylist():
+                points += [p[:2] for p in row]
+        if STEP in batch.schema.names:
+            for row in batch.column(STEP).to_pylist():
+                points += [m["act"][:2] for m in row]
+    xy = np.array(points, dtype=float).reshape(-1, 2)
+    xy = xy[np.isfinite(xy).all(axis=1)]
+    if len(xy) == 0:
+        return None
+    (x0, y0), (x1, y1) = xy.min(axis=0), xy.max(axis=0)
+    return (float(x0), float(y0)), (float(x1), float(y1))
+
+
+def display_available() -> bool:
+    """Whether a spawned viewer could open a window here (assumed so outside Linux and BSD)."""
+    if not sys.platform.startswith(("linux", "freebsd", "openbsd", "netbsd")):
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def rerun_executable() -> str | None:
+    """The `rerun` of the installed rerun-sdk: beside this Python (a venv's bin need not be on
+    PATH), else on PATH; None if neither."""
+    beside = Path(sys.executable).with_name("rerun")
+    return str(beside) if beside.exists() else shutil.which("rerun")
+
+
+def _send(
+    rec: rr.RecordingStream,
+    reader: McapReader,
+    log_path: Path,
+    start_ns: int,
+    bounds: Bounds | None,
+) -> None:
+    """Layout first (so the viewer never builds one of its own), styles, then the data."""
+    rec.send_recording_name(log_path.name)
+    rec.send_blueprint(blueprint(bounds), make_active=True, make_default=True)
+    for entity, style in styles():
+        rec.log(entity, style, static=True)
+    stream = (
+        reader.stream()
+        .map(lambda chunk: _with_robot_time(chunk, start_ns))
+        # forward_all: the log's own entities pass through untouched, the derived are added.
+        .lenses(lenses(), output_mode="forward_all")
+    )
+    rr.send_chunks(stream, recording=rec)
+
+
+def _listening(port: int, host: str = "127.0.0.1") -> bool:
+    try:
+        with socket.create_connection((host, port), timeout=2.0):
+            return True
+    except OSError:
+        return False
+
+
+def _start_ns(path: Path, reader: McapReader) -> int:
+    """Wall-clock ns of robot time 0: the log's metadata ``start_time_ns``, or (a log cut
+    before its summary) its first message, which the writer logs at robot time 0."""
+    from mcap.reader import make_reader
+
+    try:
+        with path.open("rb") as f:
+            for record in make_reader(f).iter_metadata():
+                if record.name == "trot" and "start_time_ns" in record.metadata:
+                    return int(record.metadata["start_time_ns"])
+    except Exception:  # no summary (crash) or no metadata: fall back on the data
+        pass
+    return reader.time_bounds()[0]
+
+
+def _with_robot_time(chunk: Chunk, start_ns: int) -> Chunk:
+    """The chunk with a :data:`TIMELINE` column (log time - start) beside its log time."""
+    if LOG_TIME not in chunk.timeline_names:
+        return chunk  # static, or a timeline of its own only
+    batch = chunk.to_record_batch()
+    i = batch.schema.get_field_index(LOG_TIME)
+    field = batch.schema.field(i)
+    values = pc.subtract(batch.column(i).cast(pa.int64()), start_ns).cast(pa.duration("ns"))
+    meta = {**(field.metadata or {}), b"rerun:index_name": TIMELINE.encode()}
+    # Index columns must precede the data columns: insert it right after the log time.
+    batch = batch.add_column(i + 1, pa.field(TIMELINE, pa.duration("ns"), metadata=meta), values)
+    return Chunk.from_record_batch(batch)[0]
+
+
+def _planar_points(act: pa.Array) -> pa.Array:
+    """/step ``act`` (x, y, yaw) per message -> one 3D point (x, y, PATH_Z) per message."""
+    xyz = np.asarray(act.flatten(), dtype=np.float32).reshape(-1, 3).copy()
+    xyz[:, 2] = PATH_Z
+    return pa.FixedSizeListArray.from_arrays(pa.array(xyz.reshape(-1), type=pa.float32()), 3)
+
+
+def _lines(names: list[str], colors: list[tuple[int, int, int]]) -> rr.SeriesLines:
+    return rr.SeriesLines(names=names, colors=colors, widths=[1.5] * len(names))
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
