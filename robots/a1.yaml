@@ -64,6 +64,7 @@ fall:                            # a run fails (exit 1) once trotting if either 
 sim:
   physics_rate: 1000.0           # Hz, PyBullet step and motor PD evaluation
   friction: 0.8                  # foot-ground friction coefficient
+  solver_iterations: 10          # PyBullet's; 50 (its default) costs 12 % more, same gait
   start_height: 0.118            # m, trunk origin at spawn, legs folded (the A1 lying down)
   start_q: [0.0, 1.325, -2.65]   # rad, hip/thigh/calf of every leg at spawn
   start_noise: 0.02              # rad, uniform joint-angle jitter at spawn, drawn from --seed

@@ -154,10 +154,12 @@ def test_silence_reaches_damping_within_50_ms_of_the_watchdog_deadline(robot, mi
     assert not d.truncated  # a complete log, ending in the abort
     trip = [e for e in d.events if e.kind == "safety.watchdog"]
     assert len(trip) == 1
-    t_state = d.ticks.t + d.ticks.t_lag  # when each tick's state was received
-    last_fresh = float(np.max(t_state))
-    deadline = last_fresh + 0.030
-    assert 0.0 <= trip[0].t - deadline <= 0.050, (trip[0].t, deadline)
+    # the tick that last saw a new state (the backend's clock moves only with new frames),
+    # in the loop's own time, which the trip is stamped in
+    t_state = d.ticks.t + d.ticks.t_lag
+    k_last = int(np.flatnonzero(np.diff(t_state) > 5e-4)[-1]) + 1  # t_lag is float32
+    deadline = float(d.ticks.t[k_last]) + 0.030
+    assert -0.004 <= trip[0].t - deadline <= 0.050, (trip[0].t, deadline)
     after = d.ticks.t > trip[0].t + 0.003
     assert np.all(d.ticks.kp[after] == 0.0)  # damping: no position gain
     assert np.all(d.ticks.kd[after] > 0.0)

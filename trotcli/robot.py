@@ -67,6 +67,7 @@ class CommandLimits:
 class SimConfig:
     physics_rate: float  # Hz
     friction: float
+    solver_iterations: int
     start_height: float  # m
     start_q: tuple[float, float, float]  # rad
     start_noise: float  # rad
@@ -258,6 +259,9 @@ def parse_sim(sec: Section, base: SimConfig | None) -> SimConfig:
     cfg = SimConfig(
         physics_rate=get("physics_rate", lo=100.0, hi=10000.0, unit="Hz"),
         friction=get("friction", positive=True, hi=5.0),
+        solver_iterations=sec.integer(
+            "solver_iterations", base.solver_iterations if base else ..., lo=1
+        ),
         start_height=get("start_height", positive=True, unit="m"),
         start_q=sec.vector("start_q", 3, base.start_q if base else ..., unit="rad"),
         start_noise=get("start_noise", lo=0.0, hi=0.2, unit="rad"),

@@ -7,6 +7,7 @@ the next 2 ms slot. Mission time 0 is when the trot starts (plus, on a path, the
 
 from __future__ import annotations
 
+import gc
 import time
 from dataclasses import dataclass, field
 from math import cos, nan, sin
@@ -176,7 +177,27 @@ class _NoLog:
     step = event = reference_path = tick
 
 
-def run(
+def run(mission: Mission, backend, **kw) -> RunResult:
+    """Run a mission to its end, a fall, a safety trip or a stop request.
+
+    Every joint command goes through the safety layer. A stop request or a trip ends the
+    mission the way hardware needs it ended: damping until the layer is done (about 1 s), the
+    log recording why. Never raises for a fall. Keywords: commander, progress (a callable
+    of (t, total)), stop (a StopFlag), log (a LogWriter), safety (a SafetyConfig).
+    """
+    # No cyclic garbage collection inside the 500 Hz loop: a collection pauses for up to
+    # milliseconds (a missed deadline on hardware, 6 % of the simulator's speed); the loop
+    # makes no reference cycles, so reference counting frees all it allocates.
+    was_on = gc.isenabled()
+    gc.disable()
+    try:
+        return _run(mission, backend, **kw)
+    finally:
+        if was_on:
+            gc.enable()
+
+
+def _run(
     mission: Mission,
     backend,
     *,
@@ -186,12 +207,6 @@ def run(
     log=None,
     safety: SafetyConfig | None = None,
 ) -> RunResult:
-    """Run a mission to its end, a fall, a safety trip or a stop request.
-
-    Every joint command goes through the safety layer. A stop request or a trip ends the
-    mission the way hardware needs it ended: damping until the layer is done (about 1 s), the
-    log recording why. Never raises for a fall.
-    """
     robot = mission.robot
     ctrl = Controller(robot)
     guard = Safety(robot, safety)
@@ -211,8 +226,12 @@ def run(
         log.event(t, level, text, kind)
 
     def safety_events() -> None:
-        for e in guard.pop_events():
-            event(e.t, e.level, f"safety: {e.reason}", f"safety.{e.kind}")
+        if len(guard.events) > seen[0]:  # cheap test first: this runs every tick
+            for e in guard.pop_events():
+                event(e.t, e.level, f"safety: {e.reason}", f"safety.{e.kind}")
+            seen[0] = len(guard.events)
+
+    seen = [0]
 
     if mission.reference is not None:
         log.reference_path([(r[1], r[2], 0.0) for r in mission.reference.sample(0.1)])

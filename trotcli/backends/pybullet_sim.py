@@ -72,6 +72,7 @@ class PyBulletBackend:
             p.configureDebugVisualizer(pybullet.COV_ENABLE_GUI, 0)
         p.setGravity(0, 0, -9.81)
         p.setTimeStep(self.dt)
+        p.setPhysicsEngineParameter(numSolverIterations=sim.solver_iterations)
         self.plane = p.loadURDF("plane.urdf")
         p.changeDynamics(self.plane, -1, lateralFriction=1.0)  # friction multiplies: feet set μ
         self.body = p.loadURDF(robot.urdf, [0, 0, sim.start_height], useFixedBase=False)
@@ -135,14 +136,17 @@ class PyBulletBackend:
         set_torques = pybullet.setJointMotorControlArray
         step = pybullet.stepSimulation
         read = pybullet.getJointStates
+        cmd_rows = tuple(zip(ff, kp, qr, kd, dqr, strict=True))
         for _ in range(self.substeps):
-            for i in range(12):
-                s = js[i]
-                t = ff[i] + kp[i] * (qr[i] - s[0]) + kd[i] * (dqr[i] - s[1])
-                tau[i] = lim if t > lim else (-lim if t < -lim else t)
+            tau = [
+                f + p_ * (q_ - s[0]) + d_ * (dq_ - s[1])
+                for (f, p_, q_, d_, dq_), s in zip(cmd_rows, js, strict=True)
+            ]
+            tau = [lim if t > lim else (-lim if t < -lim else t) for t in tau]
             set_torques(body, joints, torque, forces=tau, physicsClientId=cid)
             step(physicsClientId=cid)
             js = read(body, joints, physicsClientId=cid)
+        self._tau = tau
         self._js = js
         self._k += self.substeps
         self.t = self._k * self.dt  # a count, not a sum: exactly the controller's k * dt
@@ -174,13 +178,14 @@ class PyBulletBackend:
             if leg is not None:
                 contact[leg] = True
         js = self._js
-        n = sqrt(sum(c * c for c in quat))
-        quat = (quat[0] / n, quat[1] / n, quat[2] / n, quat[3] / n)
+        w, x, y, z = quat
+        n = 1.0 / sqrt(w * w + x * x + y * y + z * z)
+        quat = (w * n, x * n, y * n, z * n)
         return RobotState(
             t=self.t,
             q=[s[0] for s in js],
             dq=[s[1] for s in js],
-            tau=list(self._tau),
+            tau=self._tau,  # a fresh list every step, never changed afterwards
             quat=quat,
             gyro=gyro,
             pos=pos,

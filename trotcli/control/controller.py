@@ -155,18 +155,24 @@ class Controller:
                 self.plans[i] = self._plan(i, leg_phase(i, step), step, t_step, plan)
         phases = [p.phase for p in self.plans]
         cmd = self._track(t, phases)
-        meas = self._measured_feet(state)
         ux, uy, uz = self._up(state.quat)
         w = (ux * self._mg, uy * self._mg, uz * self._mg)
         com = self._com
+        q = state.q
         for a, b in PAIRS:
             if phases[a] != STANCE:
                 continue
-            ra = self._rel_com(a, meas[a][0], com)
-            rb = self._rel_com(b, meas[b][0], com)
-            fa, fb = pair_forces(ra, rb, w)
-            for leg, f in ((a, fa), (b, fb)):
-                tx, ty, tz = jt_mul(meas[leg][1], f)
+            # feet and Jacobians at the measured joint angles, for the stance pair only
+            legs = self.robot.legs
+            ma = fk_jacobian(
+                q[3 * a], q[3 * a + 1], q[3 * a + 2], legs[a].d, legs[a].l1, legs[a].l2
+            )
+            mb = fk_jacobian(
+                q[3 * b], q[3 * b + 1], q[3 * b + 2], legs[b].d, legs[b].l1, legs[b].l2
+            )
+            fa, fb = pair_forces(self._rel_com(a, ma[0], com), self._rel_com(b, mb[0], com), w)
+            for leg, f, m in ((a, fa, ma), (b, fb, mb)):
+                tx, ty, tz = jt_mul(m[1], f)
                 self._stance_tau[leg] = (-tx, -ty, -tz)
         for i, leg in enumerate(self.robot.legs):
             k = 3 * i

@@ -63,14 +63,20 @@ class Lemniscate(Path):
         return x, y, dx * w, dy * w
 
     def curvature_heading(self, s):
-        # heading rate = (x' y'' - y' x'') / |p'|^2, with p'' by central difference of p'
-        h = 1e-6
-        _, _, dx, dy = self.point(s)
-        _, _, dx1, dy1 = self.point(s + h)
-        _, _, dx0, dy0 = self.point(s - h)
-        ddx, ddy = (dx1 - dx0) / (2 * h), (dy1 - dy0) / (2 * h)
-        v2 = dx * dx + dy * dy
-        return atan2(dy, dx), (dx * ddy - dy * ddx) / v2 if v2 > 0 else 0.0
+        # heading rate = (x' y'' - y' x'') / |p'|^2, all derivatives analytic in τ
+        w = 2.0 * pi / self.t_f
+        tau = w * s
+        sn, cs = sin(tau), cos(tau)
+        d = 1.0 + sn * sn
+        f = sn * (3.0 - sn * sn)
+        x1 = -f / (d * d)
+        x2 = -(3.0 * (1.0 - sn * sn) * cs * d - 4.0 * sn * cs * f) / (d * d * d)
+        h = (cs * cs - sn * sn) * d - 2.0 * sn * sn * cs * cs
+        h1 = -4.0 * sn * cs * d - 2.0 * sn * cs * (cs * cs - sn * sn)
+        y1 = h / (d * d)
+        y2 = (h1 * d - 4.0 * sn * cs * h) / (d * d * d)
+        v2 = x1 * x1 + y1 * y1  # the size a cancels
+        return atan2(y1, x1), w * (x1 * y2 - y1 * x2) / v2 if v2 > 0 else 0.0
 
 
 @dataclass
