@@ -7,3 +7,14 @@ segments:
   - {name: ramp-up, duration: 2, vx: 0.8, ramp: true}
   - {name: forward, duration: 6, vx: 0.8}
   - {name: stop, duration: 3, ramp: 1}
+expect:           # the trot core issue's tolerances on every held segment
+  fell: 0
+  velocity.settle.vx.abs_error: 0.03
+  velocity.settle.vy.abs_error: 0.03
+  velocity.settle.omega.abs_error: 0.05
+  velocity.forward.vx.abs_error: 0.08
+  velocity.forward.vy.abs_error: 0.05
+  velocity.forward.omega.abs_error: 0.05
+  velocity.stop.vx.abs_error: 0.03
+  velocity.stop.vy.abs_error: 0.03
+  velocity.stop.omega.abs_error: 0.05

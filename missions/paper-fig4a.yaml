@@ -13,3 +13,26 @@ segments:
   - {name: fast-arc, duration: 5, vx: 0.6, omega: 0.3, ramp: 1}
   - {name: pivot, duration: 4, omega: -0.8, ramp: 1}
   - {name: stop, duration: 2, ramp: 1}
+expect:           # the trot core issue's tolerances on every held segment
+  fell: 0
+  velocity.settle.vx.abs_error: 0.03
+  velocity.settle.vy.abs_error: 0.03
+  velocity.settle.omega.abs_error: 0.05
+  velocity.forward.vx.abs_error: 0.05
+  velocity.forward.vy.abs_error: 0.05
+  velocity.forward.omega.abs_error: 0.05
+  velocity.left-arc.vx.abs_error: 0.05
+  velocity.left-arc.vy.abs_error: 0.05
+  velocity.left-arc.omega.abs_error: 0.05
+  velocity.right-arc.vx.abs_error: 0.05
+  velocity.right-arc.vy.abs_error: 0.05
+  velocity.right-arc.omega.abs_error: 0.05
+  velocity.fast-arc.vx.abs_error: 0.06
+  velocity.fast-arc.vy.abs_error: 0.05
+  velocity.fast-arc.omega.abs_error: 0.05
+  velocity.pivot.vx.abs_error: 0.05
+  velocity.pivot.vy.abs_error: 0.05
+  velocity.pivot.omega.abs_error: 0.05
+  velocity.stop.vx.abs_error: 0.03
+  velocity.stop.vy.abs_error: 0.03
+  velocity.stop.omega.abs_error: 0.05

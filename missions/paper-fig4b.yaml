@@ -11,3 +11,23 @@ segments:
   - {name: back-left, duration: 5, vx: -0.3, vy: 0.2, ramp: 1}
   - {name: sideways, duration: 4, vy: -0.2, ramp: 1}
   - {name: stop, duration: 2, ramp: 1}
+expect:           # the trot core issue's tolerances on every held segment
+  fell: 0
+  velocity.settle.vx.abs_error: 0.03
+  velocity.settle.vy.abs_error: 0.03
+  velocity.settle.omega.abs_error: 0.05
+  velocity.forward-left.vx.abs_error: 0.05
+  velocity.forward-left.vy.abs_error: 0.05
+  velocity.forward-left.omega.abs_error: 0.05
+  velocity.forward-right.vx.abs_error: 0.05
+  velocity.forward-right.vy.abs_error: 0.05
+  velocity.forward-right.omega.abs_error: 0.05
+  velocity.back-left.vx.abs_error: 0.05
+  velocity.back-left.vy.abs_error: 0.05
+  velocity.back-left.omega.abs_error: 0.05
+  velocity.sideways.vx.abs_error: 0.05
+  velocity.sideways.vy.abs_error: 0.05
+  velocity.sideways.omega.abs_error: 0.05
+  velocity.stop.vx.abs_error: 0.03
+  velocity.stop.vy.abs_error: 0.03
+  velocity.stop.omega.abs_error: 0.05

@@ -7,3 +7,17 @@ segments:
   - {name: ccw, duration: 6, omega: 0.5, ramp: 1}
   - {name: cw, duration: 6, omega: -0.5, ramp: 2}
   - {name: stop, duration: 2, ramp: 1}
+expect:           # the trot core issue's tolerances on every held segment
+  fell: 0
+  velocity.settle.vx.abs_error: 0.03
+  velocity.settle.vy.abs_error: 0.03
+  velocity.settle.omega.abs_error: 0.05
+  velocity.ccw.vx.abs_error: 0.05
+  velocity.ccw.vy.abs_error: 0.05
+  velocity.ccw.omega.abs_error: 0.05
+  velocity.cw.vx.abs_error: 0.05
+  velocity.cw.vy.abs_error: 0.05
+  velocity.cw.omega.abs_error: 0.05
+  velocity.stop.vx.abs_error: 0.03
+  velocity.stop.vy.abs_error: 0.03
+  velocity.stop.omega.abs_error: 0.05
