@@ -103,6 +103,14 @@ def _pose_source(spec: str, sender: str | None, robot):
     default=None,
     help="Power protection, 100 W per level [default: 10; 1 with --hung/--dry-run].",
 )
+@click.option(
+    "--watchdog",
+    "watchdog_ms",
+    type=click.FloatRange(2.0, 1000.0),
+    default=30.0,
+    show_default=True,
+    help="Damp if no valid robot state arrived for this many ms.",
+)
 def run_cmd(
     mission: Path,
     backend: str,
@@ -121,6 +129,7 @@ def run_cmd(
     dry_run: bool,
     hung: bool,
     power_level: int | None,
+    watchdog_ms: float,
 ) -> None:
     """Run MISSION (a YAML file), log it to OUT, print a summary.
 
@@ -133,7 +142,9 @@ def run_cmd(
     if dry_run and hung:
         raise click.UsageError("--dry-run and --hung exclude each other")
     safety = SafetyConfig(
-        mode="dry_run" if dry_run else ("hung" if hung else "normal"), power_level=power_level
+        mode="dry_run" if dry_run else ("hung" if hung else "normal"),
+        power_level=power_level,
+        watchdog=watchdog_ms / 1000.0,
     )
     if backend == "sim":
         from trotcli.backends.pybullet_sim import PyBulletBackend
