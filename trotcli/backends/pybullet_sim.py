@@ -47,6 +47,11 @@ from trotcli.control.types import JointCommand, RobotState  # noqa: E402
 from trotcli.geometry import quat_rotate  # noqa: E402
 from trotcli.robot import JOINT_NAMES, LEG_NAMES, Robot  # noqa: E402
 
+
+class SimError(RuntimeError):
+    """The simulator cannot start (one line, for the user)."""
+
+
 _URDF_JOINT = {"hip": "hip_joint", "thigh": "upper_joint", "calf": "lower_joint"}
 
 
@@ -64,8 +69,12 @@ class PyBulletBackend:
         sim = robot.sim
         self.dt = 1.0 / sim.physics_rate
         self.substeps = round(sim.physics_rate / robot.controller.rate)
+        if gui and not os.environ.get("DISPLAY"):
+            raise SimError("--gui needs a display (DISPLAY is not set); run headless instead")
         with _quiet_native_output():  # PyBullet prints its build banner on connect
             self.p = BulletClient(connection_mode=pybullet.GUI if gui else pybullet.DIRECT)
+        if self.p._client < 0:
+            raise SimError("PyBullet could not open its window")
         p = self.p
         p.setAdditionalSearchPath(pybullet_data.getDataPath())
         if gui:

@@ -147,9 +147,13 @@ def run_cmd(
         watchdog=watchdog_ms / 1000.0,
     )
     if backend == "sim":
-        from trotcli.backends.pybullet_sim import PyBulletBackend
+        from trotcli.backends.pybullet_sim import PyBulletBackend, SimError
 
-        be = PyBulletBackend(m.robot, gui=gui, realtime=realtime, seed=seed)
+        try:
+            be = PyBulletBackend(m.robot, gui=gui, realtime=realtime, seed=seed)
+        except SimError as exc:
+            click.echo(f"trot: error: {exc}", err=True)
+            raise SystemExit(EXIT_BAD_INPUT) from None
         where = "sim"
     else:
         from trotcli.backends.udp import BackendError, UdpBackend

@@ -50,13 +50,3 @@ class JointCommand:
         """Zero torque: no position, velocity or feed-forward term."""
         z = [0.0] * 12
         return JointCommand(list(z), list(z), list(z), list(z), list(z), [LIMP] * 4)
-
-    def copy(self) -> JointCommand:
-        return JointCommand(
-            list(self.q),
-            list(self.dq),
-            list(self.kp),
-            list(self.kd),
-            list(self.tau),
-            list(self.phase),
-        )

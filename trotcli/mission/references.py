@@ -26,14 +26,8 @@ class Path:
         raise NotImplementedError
 
     def curvature_heading(self, s: float) -> tuple[float, float]:
-        """(heading, dheading/dσ) of the tangent at σ."""
-        x, y, dx, dy = self.point(s)
-        h = 1e-5
-        _, _, dx1, dy1 = self.point(min(self.duration, s + h))
-        _, _, dx0, dy0 = self.point(max(0.0, s - h))
-        span = min(self.duration, s + h) - max(0.0, s - h)
-        dth = wrap(atan2(dy1, dx1) - atan2(dy0, dx0)) / span if span > 0 else 0.0
-        return atan2(dy, dx), dth
+        """(heading rad, its rate rad/s) of the tangent at path time σ (analytic)."""
+        raise NotImplementedError
 
 
 @dataclass
