@@ -1,3 +1,5 @@
+import ipaddress
+import socket
 from pathlib import Path
 
 import pytest
@@ -17,3 +19,19 @@ def urdf_path():
     import pybullet_data
 
     return Path(pybullet_data.getDataPath()) / "a1" / "a1.urdf"
+
+
+@pytest.fixture(autouse=True)
+def loopback_only(monkeypatch):
+    """No test sends a datagram to anything but loopback, whatever the code under test does;
+    and the UDP backend refuses non-loopback addresses before a socket exists."""
+    monkeypatch.setenv("TROT_UDP_LOOPBACK_ONLY", "1")
+    real = socket.socket.sendto
+
+    def guarded(self, data, *args):
+        host = args[-1][0]
+        if not ipaddress.ip_address(socket.gethostbyname(host)).is_loopback:
+            raise AssertionError(f"a test tried to send to {args[-1]}: only 127.0.0.1 is allowed")
+        return real(self, data, *args)
+
+    monkeypatch.setattr(socket.socket, "sendto", guarded)

@@ -9,7 +9,6 @@ seconds of wall time (start-up shortened to 1.5 s).
 from __future__ import annotations
 
 import dataclasses
-import ipaddress
 import math
 import signal
 import socket
@@ -22,7 +21,7 @@ from click.testing import CliRunner
 
 from trotcli.backends.emulator import Emulator, Faults, lowcmd_to_joint_command
 from trotcli.backends.pose import UdpPoseSource
-from trotcli.backends.udp import LOOPBACK_ONLY_ENV, BackendError, UdpBackend
+from trotcli.backends.udp import BackendError, UdpBackend
 from trotcli.backends.unitree_wire import (
     MODE_STOP,
     POS_STOP_F,
@@ -40,24 +39,6 @@ from trotcli.geometry import rpy
 from trotcli.safety import Safety, SafetyConfig
 
 LOCAL = ("127.0.0.1", 0)
-
-
-def _require_loopback(addr) -> None:
-    if not ipaddress.ip_address(addr[0]).is_loopback:
-        raise AssertionError(f"a test tried to send to {addr}: only 127.0.0.1 is allowed")
-
-
-@pytest.fixture(autouse=True)
-def loopback_only(monkeypatch):
-    """No datagram to anything but loopback, whatever the code under test does."""
-    monkeypatch.setenv(LOOPBACK_ONLY_ENV, "1")
-    real = socket.socket.sendto
-
-    def guarded(self, data, *args):
-        _require_loopback(args[-1])
-        return real(self, data, *args)
-
-    monkeypatch.setattr(socket.socket, "sendto", guarded)
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,6 @@ before a datagram could leave.
 from __future__ import annotations
 
 import dataclasses
-import ipaddress
 import math
 import socket
 import struct
@@ -28,29 +27,11 @@ from trotcli.backends.pose import (
     encode_pose,
     yaw_quat,
 )
-from trotcli.backends.udp import LOOPBACK_ONLY_ENV, BackendError
+from trotcli.backends.udp import BackendError
 from trotcli.backends.unitree_wire import FrameError
 from trotcli.geometry import yaw_of
 
 LOCAL = ("127.0.0.1", 0)
-
-
-def _require_loopback(addr) -> None:
-    if not ipaddress.ip_address(addr[0]).is_loopback:
-        raise AssertionError(f"a test tried to send to {addr}: only 127.0.0.1 is allowed")
-
-
-@pytest.fixture(autouse=True)
-def loopback_only(monkeypatch):
-    """No datagram to anything but loopback, whatever the code under test does."""
-    monkeypatch.setenv(LOOPBACK_ONLY_ENV, "1")
-    real = socket.socket.sendto
-
-    def guarded(self, data, *args):
-        _require_loopback(args[-1])
-        return real(self, data, *args)
-
-    monkeypatch.setattr(socket.socket, "sendto", guarded)
 
 
 @pytest.fixture

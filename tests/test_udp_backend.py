@@ -10,7 +10,6 @@ the default (real robot) address.
 from __future__ import annotations
 
 import errno
-import ipaddress
 import math
 import socket
 import struct
@@ -42,24 +41,6 @@ from trotcli.control.types import JointCommand
 from trotcli.geometry import yaw_of
 
 LOCAL = ("127.0.0.1", 0)
-
-
-def _require_loopback(addr) -> None:
-    if not ipaddress.ip_address(addr[0]).is_loopback:
-        raise AssertionError(f"a test tried to send to {addr}: only 127.0.0.1 is allowed")
-
-
-@pytest.fixture(autouse=True)
-def loopback_only(monkeypatch):
-    """No datagram to anything but loopback, whatever the code under test does."""
-    monkeypatch.setenv(LOOPBACK_ONLY_ENV, "1")
-    real = socket.socket.sendto
-
-    def guarded(self, data, *args):
-        _require_loopback(args[-1])
-        return real(self, data, *args)
-
-    monkeypatch.setattr(socket.socket, "sendto", guarded)
 
 
 def state_frame(q0: float = 0.0, tick: int = 0, *, quat=(1.0, 0.0, 0.0, 0.0), force=(0,) * 4):
@@ -190,8 +171,12 @@ def test_default_address_is_the_real_robot_and_tests_refuse_it(robot):
         UdpBackend(robot)
     with pytest.raises(BackendError, match="non-loopback local address 0.0.0.0"):
         UdpBackend(robot, robot_addr=("127.0.0.1", 8007))
-    with pytest.raises(AssertionError, match="only 127.0.0.1"):
-        _require_loopback(DEFAULT_ROBOT_ADDR)
+    # and the suite-wide guard (tests/conftest.py) stops a datagram before it leaves
+    with (
+        socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s,
+        pytest.raises(AssertionError, match="only 127.0.0.1"),
+    ):
+        s.sendto(b"x", DEFAULT_ROBOT_ADDR)
 
 
 def test_bad_addresses_and_busy_port(robot, fake):

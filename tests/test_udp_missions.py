@@ -52,7 +52,7 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def run_udp(mission: Path, emu_port: int, out: Path, local_port: int = 0, timeout=120):
+def run_udp(mission: Path, emu_port: int, out: Path, *extra: str, local_port: int = 0, timeout=120):
     return subprocess.run(
         [
             sys.executable,
@@ -221,33 +221,7 @@ def test_corrupt_garbage_and_foreign_datagrams_are_dropped_and_counted(robot, mi
 
 def test_a_robot_that_does_not_answer_is_refused_cleanly(mission, tmp_path):
     port = free_port()  # nobody listens there
-    r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "trotcli",
-            "run",
-            "-q",
-            str(mission),
-            "--backend",
-            "udp",
-            "--robot-ip",
-            "127.0.0.1",
-            "--robot-port",
-            str(port),
-            "--local-ip",
-            "127.0.0.1",
-            "--local-port",
-            "0",
-            "--connect-timeout",
-            "0.3",
-            "--out",
-            str(tmp_path),
-        ],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-    )
+    r = run_udp(mission, port, tmp_path, "--connect-timeout", "0.3")
     assert r.returncode == 1
     assert "no valid LowState" in r.stderr and "Traceback" not in r.stderr
     d = read_log(only_log(tmp_path))  # even then, the log is whole
