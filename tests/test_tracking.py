@@ -6,12 +6,12 @@ import random
 import numpy as np
 import pytest
 
-from trotcli.backends.pybullet_sim import PyBulletBackend
 from trotcli.control.tracker import Tracker
 from trotcli.geometry import wrap
 from trotcli.mission import load_mission
 from trotcli.mission.references import Circle, Lemniscate, Polyline, Reference, Yaw
-from trotcli.runner import DONE, run
+from trotcli.runner import DONE
+from trotcli.simulate import simulate
 from trotcli.yamlfile import InputError
 
 
@@ -176,11 +176,7 @@ def test_short_lemniscate_is_tracked_within_half_the_paper_band(tmp_path):
         "period: 25}\nyaw: tangent\ntracker: {K: 3, c: [0.05, 0]}\n",
     )
     m = load_mission(p)
-    be = PyBulletBackend(m.robot)
-    try:
-        res = run(m, be)
-    finally:
-        be.close()
+    res = simulate(m)
     assert res.status == DONE, res.reason
     tr = res.trace
     assert tr.t[-1] >= 25.0

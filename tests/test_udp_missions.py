@@ -52,28 +52,33 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+def udp_args(mission: Path, emu_port: int, out: Path, *extra: str, local_port: int = 0):
+    return [
+        sys.executable,
+        "-m",
+        "trotcli",
+        "run",
+        "-q",
+        str(mission),
+        "--backend",
+        "udp",
+        "--robot-ip",
+        "127.0.0.1",
+        "--robot-port",
+        str(emu_port),
+        "--local-ip",
+        "127.0.0.1",
+        "--local-port",
+        str(local_port),
+        "--out",
+        str(out),
+        *extra,
+    ]
+
+
 def run_udp(mission: Path, emu_port: int, out: Path, *extra: str, local_port: int = 0, timeout=120):
     return subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "trotcli",
-            "run",
-            "-q",
-            str(mission),
-            "--backend",
-            "udp",
-            "--robot-ip",
-            "127.0.0.1",
-            "--robot-port",
-            str(emu_port),
-            "--local-ip",
-            "127.0.0.1",
-            "--local-port",
-            str(local_port),
-            "--out",
-            str(out),
-        ],
+        udp_args(mission, emu_port, out, *extra, local_port=local_port),
         capture_output=True,
         text=True,
         cwd=ROOT,
@@ -174,26 +179,7 @@ def test_corrupt_garbage_and_foreign_datagrams_are_dropped_and_counted(robot, mi
     try:
         with Emulator(robot, port=0, faults=faults, seed=2) as emu:
             proc = subprocess.Popen(
-                [
-                    sys.executable,
-                    "-m",
-                    "trotcli",
-                    "run",
-                    "-q",
-                    str(mission),
-                    "--backend",
-                    "udp",
-                    "--robot-ip",
-                    "127.0.0.1",
-                    "--robot-port",
-                    str(emu.address[1]),
-                    "--local-ip",
-                    "127.0.0.1",
-                    "--local-port",
-                    str(local),
-                    "--out",
-                    str(tmp_path),
-                ],
+                udp_args(mission, emu.address[1], tmp_path, local_port=local),
                 cwd=ROOT,
                 stdout=subprocess.PIPE,
                 stderr=subprocess.PIPE,

@@ -5,9 +5,9 @@ from pathlib import Path
 import pytest
 
 from trotcli.analysis.velocity import segment_results, velocity_tolerance
-from trotcli.backends.pybullet_sim import PyBulletBackend
 from trotcli.mission import load_mission
-from trotcli.runner import DONE, run
+from trotcli.runner import DONE
+from trotcli.simulate import simulate
 
 MISSIONS = Path(__file__).resolve().parents[1] / "missions"
 VELOCITY = sorted(p for p in MISSIONS.glob("*.yaml") if "kind: velocity" in p.read_text())
@@ -34,11 +34,7 @@ def test_the_issue_s_missions_are_shipped():
 @pytest.mark.parametrize("path", VELOCITY, ids=lambda p: p.stem)
 def test_velocity_mission_tracks_its_commands(path):
     m = load_mission(path)
-    be = PyBulletBackend(m.robot)
-    try:
-        res = run(m, be)
-    finally:
-        be.close()
+    res = simulate(m)
     assert res.status == DONE, res.reason
     tr = res.trace
     checked = 0

@@ -14,7 +14,8 @@ from trotcli.log import read_log
 from trotcli.log.runlog import log_path, open_run_log
 from trotcli.mission import load_mission
 from trotcli.mission.expect import Expectation
-from trotcli.runner import mission_t_zero, run
+from trotcli.runner import mission_t_zero
+from trotcli.simulate import simulate
 
 
 @dataclass
@@ -34,21 +35,17 @@ class CheckResult:
 
 def check_one(path: str, out_dir: str, seed: int = 0) -> CheckResult:
     """Run one mission headless with a log, then compare the log's metrics with expect:."""
-    from trotcli.backends.pybullet_sim import PyBulletBackend
-
     m = load_mission(path)
     lp = log_path(Path(out_dir), m.name)
-    be = PyBulletBackend(m.robot, seed=seed)
     log = open_run_log(lp, m, t_zero=mission_t_zero(m), backend="sim", seed=seed, check="1")
     res = None
     try:
-        res = run(m, be, log=log)
+        res = simulate(m, seed=seed, log=log)
     except Exception as exc:  # a crash is a failed check, reported, not a dead worker
         return CheckResult(
             path, m.name, "error", str(lp), 0.0, error=f"{type(exc).__name__}: {exc}"
         )
     finally:
-        be.close()
         log.close(res.reason or res.status if res is not None else "crashed")
     flat = flatten(compute(run_data(read_log(lp))))
     checks = [(e, flat.get(e.metric), e.check(flat.get(e.metric))) for e in m.expect]

@@ -14,7 +14,8 @@ from trotcli.log.runlog import log_path, open_run_log
 from trotcli.log.schemas import TICK
 from trotcli.mission.load import mission_from_text
 from trotcli.robot import robot_from_dict
-from trotcli.runner import mission_t_zero, run
+from trotcli.runner import mission_t_zero
+from trotcli.simulate import simulate
 
 
 @dataclass
@@ -51,13 +52,10 @@ def compare_ticks(a, b) -> Comparison:
 
 def replay_mission(src: Path, out_dir: Path) -> tuple[Path, Comparison, str]:
     """Re-run the logged mission with the logged robot, configuration and seed."""
-    from trotcli.backends.pybullet_sim import PyBulletBackend
-
     d = read_log(src)
     m = _mission_of(d)
     seed = int(d.metadata.get("seed") or 0)
     dst = log_path(out_dir, f"{m.name}-replay")
-    be = PyBulletBackend(m.robot, seed=seed)
     log = open_run_log(
         dst,
         m,
@@ -69,9 +67,8 @@ def replay_mission(src: Path, out_dir: Path) -> tuple[Path, Comparison, str]:
     )
     res = None
     try:
-        res = run(m, be, log=log)
+        res = simulate(m, seed=seed, log=log)
     finally:
-        be.close()
         log.close(res.reason or res.status if res is not None else "crashed")
     return dst, compare_ticks(d.ticks, read_log(dst).ticks), res.status
 

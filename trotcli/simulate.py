@@ -1,0 +1,16 @@
+"""Run a mission headless on the simulated A1: the backend opened, run, and always closed."""
+
+from __future__ import annotations
+
+from trotcli.runner import RunResult, run
+
+
+def simulate(mission, *, seed: int = 0, **run_kw) -> RunResult:
+    """`trotcli.runner.run` on a fresh headless PyBullet backend (keywords go to run)."""
+    from trotcli.backends.pybullet_sim import PyBulletBackend
+
+    be = PyBulletBackend(mission.robot, seed=seed)
+    try:
+        return run(mission, be, **run_kw)
+    finally:
+        be.close()
