@@ -142,7 +142,8 @@ def test_velocity_script_over_udp_matches_the_direct_simulator(robot, mission, t
 def test_twenty_percent_loss_still_completes(robot, mission, tmp_path):
     with Emulator(robot, port=0, faults=Faults(loss=0.2), seed=1) as emu:
         r = run_udp(mission, emu.address[1], tmp_path)
-    assert r.returncode == 0, r.stdout + r.stderr
+        served = emu.stats()
+    assert r.returncode == 0, f"{r.stdout}{r.stderr}emulator: {served}"
     log = only_log(tmp_path)
     m = metrics(log)
     assert m["status"] == "done" and m["safety"]["trips"] == 0

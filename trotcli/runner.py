@@ -7,7 +7,6 @@ the next 2 ms slot. Mission time 0 is when the trot starts (plus, on a path, the
 
 from __future__ import annotations
 
-import gc
 import time
 from dataclasses import dataclass, field
 from math import cos, nan, sin
@@ -19,6 +18,7 @@ from trotcli.control.types import RobotState
 from trotcli.geometry import rpy, yaw_of
 from trotcli.mission import Mission
 from trotcli.mission.feasibility import make_tracker
+from trotcli.nogc import gc_paused
 from trotcli.safety import Safety, SafetyConfig
 
 DONE, FELL, ABORTED, TRIPPED = "done", "fell", "aborted", "tripped"
@@ -185,16 +185,8 @@ def run(mission: Mission, backend, **kw) -> RunResult:
     log recording why. Never raises for a fall. Keywords: commander, progress (a callable
     of (t, total)), stop (a StopFlag), log (a LogWriter), safety (a SafetyConfig).
     """
-    # No cyclic garbage collection inside the 500 Hz loop: a collection pauses for up to
-    # milliseconds (a missed deadline on hardware, 6 % of the simulator's speed); the loop
-    # makes no reference cycles, so reference counting frees all it allocates.
-    was_on = gc.isenabled()
-    gc.disable()
-    try:
+    with gc_paused():  # a collection would stall the 500 Hz loop (see trotcli.nogc)
         return _run(mission, backend, **kw)
-    finally:
-        if was_on:
-            gc.enable()
 
 
 def _run(

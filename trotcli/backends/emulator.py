@@ -59,6 +59,7 @@ from trotcli.backends.unitree_wire import (
 )
 from trotcli.control.types import JointCommand, RobotState
 from trotcli.geometry import rpy
+from trotcli.nogc import gc_paused
 from trotcli.robot import Robot
 
 __all__ = ["DEFAULT_PORT", "Emulator", "Faults", "lowcmd_to_joint_command"]
@@ -331,6 +332,10 @@ class Emulator:
 
     # -- the loop ------------------------------------------------------------------------------
     def _loop(self, duration: float | None) -> None:
+        with gc_paused():  # a collection would outlast the client's watchdog
+            self._serve(duration)
+
+    def _serve(self, duration: float | None) -> None:
         period = self.period
         t_begin = time.monotonic()
         deadline = t_begin
