@@ -5,7 +5,7 @@ from math import cos, pi, sin
 
 import pytest
 
-from trotcli.control.kinematics import fk, fk_jacobian, ik, jt_mul, solve3
+from trotcli.control.kinematics import fk, fk_jacobian, ik, ik_velocity, jt_mul, solve3
 from trotcli.robot import JOINT_NAMES, LEG_NAMES
 
 N = 600
@@ -120,3 +120,26 @@ def test_fk_is_periodic_in_the_hip_angle(robot):
     b = fk(0.3 + 2 * pi, 0.5, -1.2, leg.d, leg.l1, leg.l2)
     assert a == pytest.approx(b)
     assert sin(0) == 0
+
+
+@pytest.mark.parametrize("i", range(4))
+def test_ik_velocity_equals_ik_and_the_jacobian_solve(robot, i):
+    """The closed-form joint rates agree with solving J q̇ = v, and map back to v."""
+    leg = robot.legs[i]
+    rng = random.Random(10 + i)
+    for q in _random_poses(leg, rng, 300):
+        p = fk(*q, leg.d, leg.l1, leg.l2)
+        v = (rng.uniform(-2, 2), rng.uniform(-2, 2), rng.uniform(-2, 2))
+        out = ik_velocity(*p, *v, leg.d, leg.l1, leg.l2)
+        q_ik = ik(*p, leg.d, leg.l1, leg.l2)
+        _, j = fk_jacobian(*q_ik, leg.d, leg.l1, leg.l2)
+        assert out[:3] == q_ik
+        assert out[3:] == pytest.approx(solve3(j, v), rel=1e-9, abs=1e-9)
+        back = jt_mul((j[0], j[3], j[6], j[1], j[4], j[7], j[2], j[5], j[8]), out[3:])
+        assert back == pytest.approx(v, abs=1e-9)  # J q̇ = v (J^T of the transpose is J)
+
+
+def test_ik_velocity_is_zero_at_a_singular_pose(robot):
+    leg = robot.legs[0]
+    x, y, z = fk(0.0, 0.0, 0.0, leg.d, leg.l1, leg.l2)  # leg straight: the knee is singular
+    assert ik_velocity(x, y, z, 0.3, 0.1, 0.2, leg.d, leg.l1, leg.l2)[3:] == (0.0, 0.0, 0.0)

@@ -244,6 +244,34 @@ def test_a_single_nasty_command_is_clamped_or_damped_per_joint(robot, q, dq, kp,
             assert abs(predicted_torque(out, state, i)) <= robot.torque_limit * (1 + 1e-9)
 
 
+FINITE = st.one_of(st.floats(-1e6, 1e6), st.floats(-300.0, 300.0), st.integers(-(10**6), 10**6))
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    fields=st.lists(st.lists(FINITE, min_size=12, max_size=12), min_size=5, max_size=5),
+    bad_field=st.integers(0, 4),
+    bad_joint=st.integers(0, 11),
+    bad=st.sampled_from([math.nan, math.inf, -math.inf]),
+)
+def test_a_non_finite_joint_leaves_the_others_exactly_as_they_were(
+    robot, fields, bad_field, bad_joint, bad
+):
+    """An all-finite command and the same command with one joint made non-finite clamp
+    every other joint to the same floats (the two take different paths through the layer)."""
+    state = make_state(dq=0.5, tau=1.0)
+    clean = started(robot).filter(DT, JointCommand(*fields, [SWING] * 4), state, 0.0)
+    dirty_fields = [list(f) for f in fields]
+    dirty_fields[bad_field][bad_joint] = bad
+    dirty = started(robot).filter(DT, JointCommand(*dirty_fields, [SWING] * 4), state, 0.0)
+    for name in ("q", "dq", "kp", "kd", "tau"):
+        a, b = getattr(clean, name), getattr(dirty, name)
+        assert all(isinstance(v, float) for v in a), (name, a)
+        for i in range(12):
+            if i != bad_joint:
+                assert a[i] == b[i], (name, i, a[i], b[i])
+
+
 # -- clamping and the torque cap ----------------------------------------------------------------
 def test_each_field_is_clamped_to_its_limit(robot):
     s = started(robot)

@@ -545,8 +545,9 @@ class Safety:
                 okd.append(self._damp_kd)
                 off.append(0.0)
                 continue
-            q = lo if q < lo else (hi if q > hi else float(q))
-            dq = vl if dq > vl else (-vl if dq < -vl else float(dq))
+            # + 0.0 rather than float(): a float out whatever number came in, at a third the cost
+            q = lo if q < lo else (hi if q > hi else q + 0.0)
+            dq = vl if dq > vl else (-vl if dq < -vl else dq + 0.0)
             kp = (0.0 if kp < 0.0 else (kpm if kp > kpm else kp)) * kp_s
             kd = (0.0 if kd < 0.0 else (kdm if kd > kdm else kd)) * kd_s
             ff = (cap if ff > cap else (-cap if ff < -cap else ff)) * ff_s

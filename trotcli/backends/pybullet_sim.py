@@ -141,20 +141,22 @@ class PyBulletBackend:
         js = self._js
         tau = self._tau
         torque = pybullet.TORQUE_CONTROL
-        # direct module calls: BulletClient's per-call wrapper costs ~2 µs each, 6 per tick
+        # Direct module calls: BulletClient's per-call wrapper costs ~2 µs each, 6 per tick.
+        # Positional arguments wherever PyBullet allows: its keyword parsing decodes and hashes
+        # every keyword name on every call.
         set_torques = pybullet.setJointMotorControlArray
         step = pybullet.stepSimulation
         read = pybullet.getJointStates
         cmd_rows = tuple(zip(ff, kp, qr, kd, dqr, strict=True))
         for _ in range(self.substeps):
             tau = [
-                f + p_ * (q_ - s[0]) + d_ * (dq_ - s[1])
+                lim if (t := f + p_ * (q_ - s[0]) + d_ * (dq_ - s[1])) > lim
+                else (-lim if t < -lim else t)
                 for (f, p_, q_, d_, dq_), s in zip(cmd_rows, js, strict=True)
-            ]
-            tau = [lim if t > lim else (-lim if t < -lim else t) for t in tau]
+            ]  # fmt: skip
             set_torques(body, joints, torque, forces=tau, physicsClientId=cid)
-            step(physicsClientId=cid)
-            js = read(body, joints, physicsClientId=cid)
+            step(cid)
+            js = read(body, joints, cid)
         self._tau = tau
         self._js = js
         self._k += self.substeps
@@ -167,8 +169,8 @@ class PyBulletBackend:
 
     def state(self) -> RobotState:
         body, cid = self.body, self._cid
-        pos_c, orn = pybullet.getBasePositionAndOrientation(body, physicsClientId=cid)
-        v_c, w_w = pybullet.getBaseVelocity(body, physicsClientId=cid)
+        pos_c, orn = pybullet.getBasePositionAndOrientation(body, cid)  # positional: see step
+        v_c, w_w = pybullet.getBaseVelocity(body, cid)
         quat = (orn[3], orn[0], orn[1], orn[2])
         # PyBullet's base frame is the trunk's centre of mass: move to the trunk origin
         off = quat_rotate(quat, self._com)
@@ -182,7 +184,7 @@ class PyBulletBackend:
         inv = (quat[0], -quat[1], -quat[2], -quat[3])
         gyro = quat_rotate(inv, w_w)
         contact = [False] * 4
-        for c in pybullet.getContactPoints(bodyA=body, bodyB=self.plane, physicsClientId=cid):
+        for c in pybullet.getContactPoints(body, self.plane, -2, -2, cid):  # -2: every link
             leg = self._toe_leg.get(c[3])
             if leg is not None:
                 contact[leg] = True

@@ -16,9 +16,9 @@ t_stand with the support force ramped in, then the trot starts with FR+RL in sta
 
 from __future__ import annotations
 
-from trotcli.control.feedforward import G, leg_gravity, pair_forces
+from trotcli.control.feedforward import G, gravity_model, pair_forces
 from trotcli.control.gait import PAIRS, leg_phase, step_index
-from trotcli.control.kinematics import fk_jacobian, ik, jt_mul, solve3
+from trotcli.control.kinematics import fk_jacobian, ik, ik_velocity, jt_mul
 from trotcli.control.quintic import evaluate, quintic, smooth_step
 from trotcli.control.types import LIMP, STANCE, STAND, SWING, JointCommand, RobotState
 from trotcli.robot import Robot
@@ -27,24 +27,37 @@ LIMPING, STANDING, TROTTING = "limp", "stand", "trot"
 
 
 class _Plan:
-    """One leg's foot trajectory for the current phase, in the hip frame."""
+    """One leg's foot trajectory for the current phase, in the hip frame.
 
-    __slots__ = ("t0", "T", "cx", "cy", "cz", "cz2", "phase", "step", "end", "end_v")
+    x and y are one quintic each; z is a constant (stance: the foot stays on the ground at
+    -h0), one quintic (stand-up) or two halves (swing: up, then down).
+    """
 
-    def __init__(self, t0, T, cx, cy, cz, cz2, phase, step, end, end_v):
+    __slots__ = ("t0", "T", "cx", "cy", "cz", "cz2", "z", "phase", "step", "end", "end_v")
+
+    def __init__(self, t0, T, cx, cy, cz, cz2, phase, step, end, end_v, z=0.0):
         self.t0, self.T = t0, T
         self.cx, self.cy, self.cz, self.cz2 = cx, cy, cz, cz2
+        self.z = z  # m, the height when cz is None
         self.phase, self.step = phase, step
         self.end, self.end_v = end, end_v  # foot position and velocity at t0 + T
 
     def at(self, t: float):
+        """Foot position (m) and velocity (m/s) at controller time t, hip frame."""
         tau = t - self.t0
         tau = 0.0 if tau < 0.0 else (self.T if tau > self.T else tau)
-        x, vx = evaluate(self.cx, tau)
-        y, vy = evaluate(self.cy, tau)
+        # quintics evaluated inline (Horner): this runs 2000 times a second
+        a0, a1, a2, a3, a4, a5 = self.cx
+        x = a0 + tau * (a1 + tau * (a2 + tau * (a3 + tau * (a4 + tau * a5))))
+        vx = a1 + tau * (2.0 * a2 + tau * (3.0 * a3 + tau * (4.0 * a4 + tau * 5.0 * a5)))
+        a0, a1, a2, a3, a4, a5 = self.cy
+        y = a0 + tau * (a1 + tau * (a2 + tau * (a3 + tau * (a4 + tau * a5))))
+        vy = a1 + tau * (2.0 * a2 + tau * (3.0 * a3 + tau * (4.0 * a4 + tau * 5.0 * a5)))
+        if self.cz is None:
+            return x, y, self.z, vx, vy, 0.0
         if self.cz2 is None:
             z, vz = evaluate(self.cz, tau)
-        else:  # swing: up over the first half, down over the second
+        else:
             half = 0.5 * self.T
             z, vz = evaluate(self.cz, tau) if tau < half else evaluate(self.cz2, tau - half)
         return x, y, z, vx, vy, vz
@@ -68,6 +81,8 @@ class Controller:
         self._foot_xy = [(leg.hip[0], leg.hip[1] + leg.d) for leg in robot.legs]
         self._com = robot.trunk_com
         self._mg = robot.mass * G
+        self._geo = [(leg.d, leg.l1, leg.l2) for leg in robot.legs]
+        self._gravity = [gravity_model(leg) for leg in robot.legs]
         self.reset()
 
     def reset(self) -> None:
@@ -80,10 +95,12 @@ class Controller:
     # -- the command ----------------------------------------------------------------------
     def saturate(self, u) -> tuple[float, float, float]:
         """Clamp U = (vx, vy, ω) to the robot's command limits, axis by axis."""
-        out = []
-        for v, m in zip(u, self._lim, strict=True):
-            out.append(m if v > m else (-m if v < -m else float(v)))
-        return out[0], out[1], out[2]
+        (vx, vy, w), (mx, my, mw) = u, self._lim
+        return (
+            mx if vx > mx else (-mx if vx < -mx else vx + 0.0),  # + 0.0: a float out
+            my if vy > my else (-my if vy < -my else vy + 0.0),
+            mw if w > mw else (-mw if w < -mw else w + 0.0),
+        )
 
     def step_vector(self, leg: int, u) -> tuple[float, float]:
         """Foot displacement over one stance (body frame, m) for command u: (v + ω × r)·t_s."""
@@ -159,28 +176,27 @@ class Controller:
         w = (ux * self._mg, uy * self._mg, uz * self._mg)
         com = self._com
         q = state.q
+        geo = self._geo
+        stance_tau = self._stance_tau
         for a, b in PAIRS:
             if phases[a] != STANCE:
                 continue
             # feet and Jacobians at the measured joint angles, for the stance pair only
-            legs = self.robot.legs
-            ma = fk_jacobian(
-                q[3 * a], q[3 * a + 1], q[3 * a + 2], legs[a].d, legs[a].l1, legs[a].l2
-            )
-            mb = fk_jacobian(
-                q[3 * b], q[3 * b + 1], q[3 * b + 2], legs[b].d, legs[b].l1, legs[b].l2
-            )
+            ma = fk_jacobian(q[3 * a], q[3 * a + 1], q[3 * a + 2], *geo[a])
+            mb = fk_jacobian(q[3 * b], q[3 * b + 1], q[3 * b + 2], *geo[b])
             fa, fb = pair_forces(self._rel_com(a, ma[0], com), self._rel_com(b, mb[0], com), w)
-            for leg, f, m in ((a, fa, ma), (b, fb, mb)):
-                tx, ty, tz = jt_mul(m[1], f)
-                self._stance_tau[leg] = (-tx, -ty, -tz)
-        for i, leg in enumerate(self.robot.legs):
+            tx, ty, tz = jt_mul(ma[1], fa)
+            stance_tau[a] = (-tx, -ty, -tz)
+            tx, ty, tz = jt_mul(mb[1], fb)
+            stance_tau[b] = (-tx, -ty, -tz)
+        cq, ctau = cmd.q, cmd.tau
+        hold = c.liftoff_hold
+        for i in range(4):
             k = 3 * i
-            if phases[i] == STANCE or t - self.plans[i].t0 < c.liftoff_hold:
-                tau = self._stance_tau[i]
+            if phases[i] == STANCE or t - self.plans[i].t0 < hold:
+                ctau[k], ctau[k + 1], ctau[k + 2] = stance_tau[i]
             else:
-                tau = leg_gravity(leg, cmd.q[k], cmd.q[k + 1], cmd.q[k + 2])
-            cmd.tau[k], cmd.tau[k + 1], cmd.tau[k + 2] = tau
+                ctau[k], ctau[k + 1], ctau[k + 2] = self._gravity[i](cq[k], cq[k + 1], cq[k + 2])
         return cmd
 
     def _rel_com(self, i: int, p, com):
@@ -204,8 +220,8 @@ class Controller:
             end = (ex, ey, z0)
             cx = quintic(p0[0], vx, 0.0, end[0], vx, 0.0, T)
             cy = quintic(p0[1], vy, 0.0, end[1], vy, 0.0, T)
-            cz = quintic(p0[2], 0.0, 0.0, z0, 0.0, 0.0, T)
-            return _Plan(t0, T, cx, cy, cz, None, STANCE, step, end, (vx, vy, 0.0))
+            # the foot stays at -h0: every swing and the stand-up end there
+            return _Plan(t0, T, cx, cy, None, None, STANCE, step, end, (vx, vy, 0.0), z=z0)
         nx, ny, _ = self.nominal[i]
         end = (nx + 0.5 * lx, ny + 0.5 * ly, z0)  # touch down half a step ahead
         cx = quintic(p0[0], v0[0], 0.0, end[0], vx, 0.0, T)
@@ -237,13 +253,13 @@ class Controller:
         """Evaluate every leg's plan and turn it into q_ref, q̇_ref and the PD gains."""
         c = self.cfg
         q, dq = [0.0] * 12, [0.0] * 12
-        for i, leg in enumerate(self.robot.legs):
+        foot_ref = self.foot_ref
+        for i in range(4):
             x, y, z, vx, vy, vz = self.plans[i].at(t)
-            self.foot_ref[i] = (x, y, z)
-            q0, q1, q2 = ik(x, y, z, leg.d, leg.l1, leg.l2)
-            _, j = fk_jacobian(q0, q1, q2, leg.d, leg.l1, leg.l2)
+            foot_ref[i] = (x, y, z)
             k = 3 * i
-            q[k], q[k + 1], q[k + 2] = q0, q1, q2
-            dq[k], dq[k + 1], dq[k + 2] = solve3(j, (vx, vy, vz))
+            q[k], q[k + 1], q[k + 2], dq[k], dq[k + 1], dq[k + 2] = ik_velocity(
+                x, y, z, vx, vy, vz, *self._geo[i]
+            )
         kp, kd = [c.kp] * 12, [c.kd] * 12
         return JointCommand(q, dq, kp, kd, [0.0] * 12, phases)

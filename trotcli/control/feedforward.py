@@ -2,47 +2,54 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from math import cos, sin
 
 from trotcli.robot import Leg
 
 G = 9.81  # m/s^2
+Vec3 = tuple[float, float, float]
 
 
-def leg_gravity(leg: Leg, q0: float, q1: float, q2: float, g: float = G):
-    """Static gravity torque G(q) of one leg's links with the trunk upright, N·m.
+def gravity_model(leg: Leg, g: float = G) -> Callable[[float, float, float], Vec3]:
+    """The static gravity torque G(q) of one leg's links with the trunk upright, N·m, as a
+    function of (q0, q1, q2) rad: the torque the motors must apply to hold the leg still in the
+    air, G_j = sum_k m_k g dz_k/dq_j (z_k the height of link k's centre of mass).
 
-    This is the torque the leg's motors must apply to hold it still in the air:
-    G_j = sum_k m_k g d(z_k)/d(q_j), z_k the height of link k's centre of mass.
+    The mass-weighted heights reduce to a few constants per leg, worked out here once, so the
+    500 Hz swing feed-forward costs five sines and a dozen products. In the frame turned by q0
+    only, the links' mass-weighted (y, z) sum is (S_y, S_z(q1, q2)): S_y is constant, and
+        S_z = h_z + a1 sin q1 + b1 cos q1 + a2 sin(q1 + q2) + b2 cos(q1 + q2),
+    from the thigh turning with q1 and the calf and foot hanging from the knee at
+    (0, d, -l1) turned by q1, then turning with q1 + q2. The world height is
+    z = sin q0 S_y + cos q0 S_z.
     """
     (hm, hc), (tm, tc), (cm, cc), (fm, fc), (sm, sc) = ((lk.mass, lk.com) for lk in leg.links)
     d, l1, l2 = leg.d, leg.l1, leg.l2
-    s0, c0 = sin(q0), cos(q0)
-    s1, c1 = sin(q1), cos(q1)
-    b = q1 + q2
-    sb, cb = sin(b), cos(b)
-    # Each link's centre of mass in the frame rotated by q0 only: (uy, uz) and d(uz)/dq1,2.
-    # R_y(a) c has z = -c_x sin a + c_z cos a; its derivative is -c_x cos a - c_z sin a.
-    # the hip link and the shoulder fixed to it, as one body turning with q0
-    hy, hz = hm * hc[1] + sm * sc[1], hm * hc[2] + sm * sc[2]
-    uy_t = d + tc[1]
-    uz_t = -tc[0] * s1 + tc[2] * c1
-    duz_t1 = -tc[0] * c1 - tc[2] * s1
-    # calf and foot hang from the knee at (0, d, -l1) rotated by q1, then rotate by q1 + q2
-    kz, dkz1 = -l1 * c1, l1 * s1
-    uy_c = d + cc[1]
-    uz_c = kz + (-cc[0] * sb + cc[2] * cb)
-    dcb = -cc[0] * cb - cc[2] * sb
-    fz_ = fc[2] - l2
-    uy_f = d + fc[1]
-    uz_f = kz + (-fc[0] * sb + fz_ * cb)
-    dfb = -fc[0] * cb - fz_ * sb
-    sum_uy = hy + tm * uy_t + cm * uy_c + fm * uy_f
-    sum_uz = hz + tm * uz_t + cm * uz_c + fm * uz_f
-    t0 = g * (c0 * sum_uy - s0 * sum_uz)
-    t1 = g * c0 * (tm * duz_t1 + cm * (dkz1 + dcb) + fm * (dkz1 + dfb))
-    t2 = g * c0 * (cm * dcb + fm * dfb)
-    return t0, t1, t2
+    # the hip link and the shoulder fixed to it turn with q0 only
+    s_y = hm * hc[1] + sm * sc[1] + tm * (d + tc[1]) + cm * (d + cc[1]) + fm * (d + fc[1])
+    h_z = hm * hc[2] + sm * sc[2]
+    # R_y(a) c has z = -c_x sin a + c_z cos a; the foot's centre is l2 below the knee
+    a1, b1 = -tm * tc[0], tm * tc[2] - (cm + fm) * l1
+    a2, b2 = -(cm * cc[0] + fm * fc[0]), cm * cc[2] + fm * (fc[2] - l2)
+    gs_y = g * s_y
+
+    def gravity(q0: float, q1: float, q2: float) -> Vec3:
+        s0, c0 = sin(q0), cos(q0)
+        s1, c1 = sin(q1), cos(q1)
+        b = q1 + q2
+        sb, cb = sin(b), cos(b)
+        s_z = h_z + a1 * s1 + b1 * c1 + a2 * sb + b2 * cb
+        dz2 = a2 * cb - b2 * sb  # dS_z/dq2
+        gc0 = g * c0
+        return c0 * gs_y - g * s0 * s_z, gc0 * (a1 * c1 - b1 * s1 + dz2), gc0 * dz2
+
+    return gravity
+
+
+def leg_gravity(leg: Leg, q0: float, q1: float, q2: float, g: float = G) -> Vec3:
+    """G(q) of one leg at (q0, q1, q2) rad, N·m (see :func:`gravity_model`, for loops)."""
+    return gravity_model(leg, g)(q0, q1, q2)
 
 
 def pair_forces(ri, rj, w):

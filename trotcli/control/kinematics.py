@@ -59,6 +59,41 @@ def ik(x: float, y: float, z: float, d: float, l1: float, l2: float):
     return q0, q1, q2
 
 
+def ik_velocity(
+    x: float, y: float, z: float, vx: float, vy: float, vz: float, d: float, l1: float, l2: float
+):
+    """Joint angles (rad) and rates (rad/s) for the foot at (x, y, z) m moving at
+    (vx, vy, vz) m/s: :func:`ik`, then q̇ = J⁻¹ v solved in closed form.
+
+    The foot is R_x(q0) applied to (p_x, d, p_z), the planar two-link point. Turned back by
+    q0, the velocity splits into the hip's share, (0, -q̇0 p_z, q̇0 d), and the planar one,
+    (ṗ_x, 0, ṗ_z), which a 2x2 solve maps to q̇1, q̇2. Zero rates where J is singular, as
+    :func:`solve3` gives.
+    """
+    q0, q1, q2 = ik(x, y, z, d, l1, l2)
+    s0, c0 = sin(q0), cos(q0)
+    b = q1 + q2
+    sb, cb = sin(b), cos(b)
+    px = -l1 * sin(q1) - l2 * sb
+    pz = -l1 * cos(q1) - l2 * cb
+    det = l2 * (pz * sb - px * cb)  # of the planar 2x2; det(J) = -p_z det
+    if abs(pz * det) < 1e-9:
+        return q0, q1, q2, 0.0, 0.0, 0.0
+    wy = c0 * vy + s0 * vz  # v in the frame turned by q0
+    wz = c0 * vz - s0 * vy
+    dq0 = -wy / pz
+    dpz = wz - dq0 * d
+    inv = 1.0 / det
+    return (
+        q0,
+        q1,
+        q2,
+        dq0,
+        l2 * (sb * vx + cb * dpz) * inv,
+        (px * vx + pz * dpz) * inv,
+    )
+
+
 def solve3(j, v):
     """Solve J x = v for a row-major 3x3 J by Cramer's rule; zero if J is singular."""
     a, b, c, d, e, f, g, h, i = j
