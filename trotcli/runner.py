@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from math import cos, nan, sin
+from math import atan2, cos, nan, sin
 
 import numpy as np
 
@@ -160,6 +160,14 @@ def body_velocity(state: RobotState, yaw: float) -> tuple[float, float, float]:
 
 
 def fall_reason(state: RobotState, min_height: float, max_tilt: float) -> str:
+    """Why the trunk counts as fallen (too low, or rolled or pitched too far), or ""."""
+    # the every-tick answer is "", so test first without the Euler angles
+    w, x, y, z = state.quat
+    roll = atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    if state.pos[2] >= min_height and abs(roll) <= max_tilt:
+        sinp = 2.0 * (w * y - z * x)  # |pitch| <= max_tilt < pi/2  <=>  |sin pitch| <= sin max_tilt
+        if abs(sinp) <= sin(max_tilt):
+            return ""
     roll, pitch, _ = rpy(state.quat)
     if state.pos[2] < min_height:
         return f"trunk at {state.pos[2]:.3f} m, below {min_height:g} m"
