@@ -233,9 +233,38 @@ def test_writer_refuses_misuse(tmp_path: Path):
     with LogWriter(
         tmp_path / "z.mcap", robot=a1(), mission_path="m", mission_text="", config={}, metadata={}
     ) as log:
+        log.tick(t, s, c)
         s.q = s.q[:11]
         with pytest.raises(ValueError, match="state.q has 11 values, not 12"):
-            log.tick(t, s, c)
+            log.tick(t + 0.002, s, c)
+        s.q = s.q + [0.0]
+        log.tick(t + 0.004, s, c)
+    d = read_log(tmp_path / "z.mcap")  # the refused tick left no half-written message
+    assert not d.truncated
+    np.testing.assert_array_equal(d.ticks.t, [t, t + 0.004])
+
+
+def test_a_masked_channel_is_rounded_on_write_and_takes_only_its_size(tmp_path: Path):
+    from trotcli.log.mcapfile import McapFile
+
+    path = tmp_path / "m.mcap"
+    w = McapFile(path)
+    sid = w.register_schema("x", "protobuf", b"")
+    masked = w.register_channel("/m", "protobuf", sid, payload_mask=b"\x00\xff\x0f\xf0")
+    plain = w.register_channel("/p", "protobuf", sid)
+    for k in range(3000):  # several chunks' worth, across a flush
+        w.add(masked, k, b"\xab\xcd\xef\x12")
+        w.add(plain, k, b"\xab\xcd\xef\x12\x34")
+        if k == 1500:
+            w.flush()
+    with pytest.raises(ValueError, match="4-byte messages, not 5"):
+        w.add(masked, 0, b"12345")
+    w.finish()
+    with open(path, "rb") as f:
+        got = {}
+        for _, channel, message in make_reader(f).iter_messages():
+            got.setdefault(channel.topic, set()).add(message.data)
+    assert got == {"/m": {b"\x00\xcd\x0f\x10"}, "/p": {b"\xab\xcd\xef\x12\x34"}}
 
 
 def test_huge_values_are_clamped_not_fatal(tmp_path: Path):

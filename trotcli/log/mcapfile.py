@@ -6,7 +6,10 @@ writes, statistics kept per message) and compresses each chunk on the caller's t
 the control loop for 1-2 ms once per chunk. This writer keeps mcap's record classes for
 everything rare and does three things differently:
 
-- a message is one ``struct`` call appended to a list; its index entry is two list appends;
+- a message is packed straight into the open chunk's buffer (:meth:`McapFile.reserve`, then
+  ``struct.pack_into``): no bytes object per message; its index entry is two list appends;
+- a channel may carry a byte mask that the worker ANDs into each of its messages (rounding
+  float bits away for compression), so that too costs the caller nothing;
 - schemas and channels are written straight to the data section, outside chunks, so a file
   cut short still declares every channel even if its first chunk is lost;
 - finished chunks are compressed and written by one background thread (zstandard releases the
@@ -25,6 +28,7 @@ from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 
+import numpy as np
 import zstandard
 from mcap.data_stream import RecordBuilder
 from mcap.opcode import Opcode
@@ -48,6 +52,7 @@ MAGIC = b"\x89MCAP0\r\n"
 _MESSAGE = struct.Struct("<BQHIQQ")  # opcode, length, channel, sequence, log_time, publish_time
 _MESSAGE_OVERHEAD = _MESSAGE.size  # 31 bytes before the payload
 _FOOTER_HEAD = struct.Struct("<BQQQ")
+_CHUNK_CAPACITY = 1 << 19  # bytes; the buffer grows if a chunk needs more
 
 
 def _record(rec: object) -> bytes:
@@ -102,14 +107,19 @@ class McapFile:
         self._counts: dict[int, int] = {}
         self._t_start: int | None = None
         self._t_end = 0
+        self._masks: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # channel -> (where, bits)
+        self._sizes: dict[int, int] = {}  # message size of each masked channel
+        #: The open chunk's records. The same bytearray for the file's life (it only grows),
+        #: so a caller may keep a reference to pack into at the offsets :meth:`reserve` gives.
+        self.buf = bytearray(_CHUNK_CAPACITY)
         self._new_chunk()
         self._submit(self._write, MAGIC + _record(Header(profile=profile, library=library)))
 
     # -- caller side -------------------------------------------------------------------------
 
     def _new_chunk(self) -> None:
-        self._parts: list[bytes] = []
         self._offset = 0  # bytes in the chunk so far
+        self._last = -1  # where the last reserved record starts (for unreserve)
         self._index: dict[int, list[int]] = {ch: [] for ch in self._channels}
 
     def register_schema(self, name: str, encoding: str, data: bytes) -> int:
@@ -120,8 +130,15 @@ class McapFile:
         return sid
 
     def register_channel(
-        self, topic: str, message_encoding: str, schema_id: int, metadata: dict | None = None
+        self,
+        topic: str,
+        message_encoding: str,
+        schema_id: int,
+        metadata: dict | None = None,
+        payload_mask: bytes | None = None,
     ) -> int:
+        """A new channel's id. With ``payload_mask``, every message on the channel must be
+        ``len(payload_mask)`` bytes, and is written ANDed with the mask."""
         cid = len(self._channels) + 1
         channel = Channel(
             id=cid,
@@ -132,9 +149,54 @@ class McapFile:
         )
         self._channels[cid] = channel
         self._counts[cid] = 0
+        if payload_mask is not None:
+            m = np.frombuffer(payload_mask, dtype=np.uint8)
+            where = np.flatnonzero(m != 0xFF)  # only the bytes the mask changes
+            self._masks[cid] = (where, m[where])
+            self._sizes[cid] = len(payload_mask)
         self._index[cid] = []
         self._submit(self._write, _record(channel))
         return cid
+
+    def reserve(
+        self,
+        channel_id: int,
+        log_time: int,
+        size: int,
+        sequence: int = 0,
+        publish_time: int | None = None,
+    ) -> int:
+        """Make room for a ``size``-byte message in the open chunk and write its record header.
+        Returns where its payload goes in :attr:`buf`: the caller fills exactly ``size`` bytes
+        there (``struct.pack_into``) before its next call, or takes it back with
+        :meth:`unreserve`. Times in ns; publish time defaults to the log time."""
+        if size != self._sizes.get(channel_id, size):
+            raise ValueError(
+                f"channel {channel_id} takes {self._sizes[channel_id]}-byte messages, not {size}"
+            )
+        off = self._offset
+        end = off + _MESSAGE_OVERHEAD + size
+        buf = self.buf
+        if end > len(buf):
+            buf.extend(bytes(max(end - len(buf), len(buf))))
+        pub = log_time if publish_time is None else publish_time
+        _MESSAGE.pack_into(buf, off, Opcode.MESSAGE, 22 + size, channel_id, sequence, log_time, pub)
+        idx = self._index[channel_id]
+        idx.append(log_time)
+        idx.append(off)
+        self._offset = end
+        self._last = off
+        return off + _MESSAGE_OVERHEAD
+
+    def unreserve(self, channel_id: int, pos: int) -> None:
+        """Take back the message just reserved at ``pos`` (its payload could not be made)."""
+        idx = self._index[channel_id]
+        start = pos - _MESSAGE_OVERHEAD
+        if self._last != start or not idx or idx[-1] != start:
+            raise RuntimeError("unreserve() of a message that was not the last one reserved")
+        del idx[-2:]
+        self._offset = start
+        self._last = -1
 
     def add(
         self,
@@ -146,15 +208,9 @@ class McapFile:
     ) -> None:
         """Append one message to the open chunk. Times in ns; publish time defaults to the
         log time."""
-        pub = log_time if publish_time is None else publish_time
-        self._parts.append(
-            _MESSAGE.pack(Opcode.MESSAGE, 22 + len(data), channel_id, sequence, log_time, pub)
-        )
-        self._parts.append(data)
-        idx = self._index[channel_id]
-        idx.append(log_time)
-        idx.append(self._offset)
-        self._offset += _MESSAGE_OVERHEAD + len(data)
+        n = len(data)
+        pos = self.reserve(channel_id, log_time, n, sequence, publish_time)
+        self.buf[pos : pos + n] = data
 
     def add_metadata(self, name: str, data: dict[str, str]) -> None:
         self.flush_chunk()  # keeps records in the order they were given
@@ -190,7 +246,8 @@ class McapFile:
             self._counts[ch] += len(flat) // 2
         self._t_start = t0 if self._t_start is None else min(self._t_start, t0)
         self._t_end = max(self._t_end, t1)
-        self._submit(self._write_chunk, self._parts, index, t0, t1)
+        records = bytearray(memoryview(self.buf)[: self._offset])  # the worker's own copy
+        self._submit(self._write_chunk, records, index, t0, t1)
         self._new_chunk()
 
     def flush(self, wait: bool = False) -> None:
@@ -283,8 +340,8 @@ class McapFile:
                 )
             )
 
-    def _write_chunk(self, parts: list[bytes], index: dict[int, list[int]], t0: int, t1: int):
-        records = b"".join(parts)
+    def _write_chunk(self, records: bytearray, index: dict[int, list[int]], t0: int, t1: int):
+        self._apply_masks(records, index)
         compressed = self._cctx.compress(records)
         chunk = _record(
             Chunk(
@@ -316,6 +373,18 @@ class McapFile:
                 uncompressed_size=len(records),
             )
         )
+
+    def _apply_masks(self, records: bytearray, index: dict[int, list[int]]) -> None:
+        """AND each masked channel's messages with its mask, in place, all at once."""
+        if not self._masks:
+            return
+        arr = np.frombuffer(records, dtype=np.uint8)
+        for ch, (where, bits) in self._masks.items():
+            flat = index.get(ch)
+            if flat:
+                starts = np.asarray(flat[1::2], dtype=np.int64) + _MESSAGE_OVERHEAD
+                at = starts[:, None] + where
+                arr[at] &= bits
 
     def _write_summary(self, stats: Statistics) -> None:
         self._write(_record(DataEnd(data_section_crc=0)))

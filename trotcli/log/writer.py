@@ -1,9 +1,9 @@
 """Write one run to one zstd-compressed MCAP file that Rerun, Foxglove and evo open as is.
 
 The run loop calls :meth:`LogWriter.tick` at the control rate (500 Hz) and the simulated loop
-must stay above 12x real time, so the tick path is one precompiled ``struct`` call and an
-append to the open chunk (:mod:`trotcli.log.mcapfile`, which compresses and writes on a worker
-thread), plus the transforms every fifth tick: 6-10 µs in all. Everything rarer uses ordinary
+must stay above 12x real time, so the tick path is one precompiled ``struct.pack_into``
+straight into the open chunk's buffer (:mod:`trotcli.log.mcapfile`, which rounds, compresses
+and writes on a worker thread), plus the transforms every tenth tick. Everything rarer uses ordinary
 protobuf objects.
 
 Times: every message's log and publish time is the wall-clock start of the run (ns since the
@@ -41,6 +41,7 @@ _F32_MAX = float(np.finfo(np.float32).max)
 
 
 _NAN3 = (math.nan, math.nan, math.nan)
+TICK_SIZE = TICK.size
 
 
 class LogWriter:
@@ -126,7 +127,10 @@ class LogWriter:
         def channel(topic: str, schema: int, encoding: str = "protobuf") -> int:
             return w.register_channel(topic, encoding, schema)
 
-        self._ch_tick = channel(schemas.TOPIC_TICK, tick_schema)
+        tick_mask = TICK.mantissa_mask(schemas.TICK_ROUNDED).to_bytes(TICK.size, "little")
+        self._ch_tick = w.register_channel(
+            schemas.TOPIC_TICK, "protobuf", tick_schema, payload_mask=tick_mask
+        )
         self._ch_step = channel(schemas.TOPIC_STEP, step_schema)
         self._ch_pose_ref = channel(schemas.TOPIC_POSE_REF, pose_schema, "cdr")
         self._ch_pose_act = channel(schemas.TOPIC_POSE_ACT, pose_schema, "cdr")
@@ -141,9 +145,10 @@ class LogWriter:
         self._pose = cdr.PoseStampedEncoder(schemas.WORLD_FRAME)
         # Bound once: attribute lookups are a measurable part of a 10 µs tick.
         self._add = w.add
-        self._tick_pack = TICK.struct.pack
+        self._reserve = w.reserve
+        self._buf = w.buf  # the chunk buffer: one object for the file's life
+        self._tick_pack_into = TICK.struct.pack_into
         self._tick_keys = TICK.prefixes
-        self._tick_mask = TICK.mantissa_mask(schemas.TICK_ROUNDED)
         w.flush(wait=True)  # the run's identity is on disk before the first tick
 
     def _metadata(self, robot: Robot, mission_path: str, extra: dict) -> dict[str, str]:
@@ -181,8 +186,11 @@ class LogWriter:
         ns = self.start_ns + round(t * 1e9)
         k = self._tick_keys
         s = state
+        buf = self._buf
+        pos = self._reserve(self._ch_tick, ns, TICK_SIZE)
         try:
-            data = self._tick_pack(
+            self._tick_pack_into(
+                buf, pos,
                 k[0], t,
                 k[1], *s.q, k[2], *s.dq, k[3], *s.tau,
                 k[4], *cmd.q, k[5], *cmd.dq, k[6], *cmd.kp, k[7], *cmd.kd, k[8], *cmd.tau,
@@ -191,9 +199,12 @@ class LogWriter:
                 k[15], *u, k[16], *track_ref, k[17], s.t - t,
             )  # fmt: skip
         except (OverflowError, struct.error):
-            data = _tick_clamped(t, s, cmd, u, track_ref)
-        data = (int.from_bytes(data, "little") & self._tick_mask).to_bytes(TICK.size, "little")
-        self._add(self._ch_tick, ns, data)
+            try:
+                buf[pos : pos + TICK_SIZE] = _tick_clamped(t, s, cmd, u, track_ref)
+            except BaseException:
+                self._w.unreserve(self._ch_tick, pos)  # no half-written message in the log
+                raise
+        # The rounding of TICK_ROUNDED fields happens as the chunk is written (payload_mask).
         self._t_last = t
         # Decimation on a grid of robot time; a clock that jumps back restarts the grid.
         if t + 1e-9 >= self._next_tf or t < self._next_tf - self._tf_period:
