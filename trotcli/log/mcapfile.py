@@ -354,12 +354,18 @@ class McapFile:
             )
         )
         chunk_offset = self._pos
-        self._write(chunk)
+        index_start = chunk_offset + len(chunk)
         index_offsets = {}
-        index_start = self._pos
+        out = [chunk]
+        pos = index_start
         for ch, flat in index.items():
-            index_offsets[ch] = self._pos
-            self._write(_message_index(ch, flat))
+            index_offsets[ch] = pos
+            rec = _message_index(ch, flat)
+            out.append(rec)
+            pos += len(rec)
+        # one write for the chunk and its indexes: each write() that reaches the OS releases
+        # and retakes the GIL, and every retake makes the control loop hand it over
+        self._write(b"".join(out))
         self._chunk_indexes.append(
             ChunkIndex(
                 message_start_time=t0,
