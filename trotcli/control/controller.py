@@ -57,7 +57,7 @@ class _Plan:
             return x, y, self.z, vx, vy, 0.0
         if self.cz2 is None:
             z, vz = evaluate(self.cz, tau)
-        else:
+        else:  # swing: up over the first half, down over the second
             half = 0.5 * self.T
             z, vz = evaluate(self.cz, tau) if tau < half else evaluate(self.cz2, tau - half)
         return x, y, z, vx, vy, vz

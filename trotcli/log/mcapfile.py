@@ -4,7 +4,7 @@ mcap's own ``Writer`` spends 5-9 µs on every message (a record object, a dozen 
 writes, statistics kept per message) and compresses each chunk on the caller's thread: at
 500 Hz that alone would take the simulated loop below 12x real time, and on hardware it stalls
 the control loop for 1-2 ms once per chunk. This writer keeps mcap's record classes for
-everything rare and does three things differently:
+everything rare and does four things differently:
 
 - a message is packed straight into the open chunk's buffer (:meth:`McapFile.reserve`, then
   ``struct.pack_into``): no bytes object per message; its index entry is two list appends;

@@ -3,8 +3,8 @@
 The run loop calls :meth:`LogWriter.tick` at the control rate (500 Hz) and the simulated loop
 must stay above 12x real time, so the tick path is one precompiled ``struct.pack_into``
 straight into the open chunk's buffer (:mod:`trotcli.log.mcapfile`, which rounds, compresses
-and writes on a worker thread), plus the transforms every tenth tick. Everything rarer uses ordinary
-protobuf objects.
+and writes on a worker thread), plus the transforms every tenth tick. Everything rarer uses
+ordinary protobuf objects.
 
 Times: every message's log and publish time is the wall-clock start of the run (ns since the
 Unix epoch) plus the robot time ``t``; robot time itself is in the trot messages.
