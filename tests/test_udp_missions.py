@@ -33,6 +33,11 @@ segments:
   - {name: forward, duration: 3.0, vx: 0.4, ramp: 0.8}
 """
 
+# For the tests that are not about the watchdog: this shared VM sometimes stalls a process for
+# 30-40 ms (seen as one long loop period in a 100 s run), which the default 30 ms watchdog
+# rightly treats as a dead link. The watchdog's own test keeps the default.
+STALL_TOLERANT = ("--watchdog", "200")
+
 
 @pytest.fixture(scope="module")
 def robot():
@@ -122,7 +127,7 @@ def test_velocity_script_over_udp_matches_the_direct_simulator(robot, mission, t
     assert r.returncode == 0, r.stderr
     direct = metrics(only_log(tmp_path / "sim"))
     with Emulator(robot, port=0) as emu:
-        r = run_udp(mission, emu.address[1], tmp_path / "udp")
+        r = run_udp(mission, emu.address[1], tmp_path / "udp", *STALL_TOLERANT)
         served = emu.stats()
     assert r.returncode == 0, r.stdout + r.stderr
     log = only_log(tmp_path / "udp")
@@ -141,7 +146,7 @@ def test_velocity_script_over_udp_matches_the_direct_simulator(robot, mission, t
 
 def test_twenty_percent_loss_still_completes(robot, mission, tmp_path):
     with Emulator(robot, port=0, faults=Faults(loss=0.2), seed=1) as emu:
-        r = run_udp(mission, emu.address[1], tmp_path)
+        r = run_udp(mission, emu.address[1], tmp_path, *STALL_TOLERANT)
         served = emu.stats()
     assert r.returncode == 0, f"{r.stdout}{r.stderr}emulator: {served}"
     log = only_log(tmp_path)
@@ -180,7 +185,7 @@ def test_corrupt_garbage_and_foreign_datagrams_are_dropped_and_counted(robot, mi
     try:
         with Emulator(robot, port=0, faults=faults, seed=2) as emu:
             proc = subprocess.Popen(
-                udp_args(mission, emu.address[1], tmp_path, local_port=local),
+                udp_args(mission, emu.address[1], tmp_path, *STALL_TOLERANT, local_port=local),
                 cwd=ROOT,
                 stdout=subprocess.PIPE,
                 stderr=subprocess.PIPE,
