@@ -9,6 +9,7 @@ seconds of wall time (start-up shortened to 1.5 s).
 from __future__ import annotations
 
 import dataclasses
+import gc
 import math
 import signal
 import socket
@@ -139,6 +140,19 @@ def test_faults_are_validated():
     for bad in ({"loss": 1.5}, {"corrupt": -0.1}, {"delay_ms": math.nan}, {"garbage": 2}):
         with pytest.raises(ValueError, match="must be"):
             Faults(**bad)
+
+
+def test_emulator_serves_with_the_collector_off_and_restores_it(emulator):
+    """A full collection in a test process (38 ms and more) would outlast a client's 30 ms
+    watchdog, so the serving loop runs without it, and gives it back when it stops."""
+    gc.enable()
+    emu = emulator()
+    deadline = time.monotonic() + 2.0
+    while emu.cycles < 5 and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert emu.cycles >= 5 and not gc.isenabled()
+    emu.stop()
+    assert gc.isenabled()
 
 
 def test_emulator_refuses_a_non_loopback_host(quick):
