@@ -57,14 +57,15 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+def run_args(mission: Path, out: Path, *extra: str) -> list[str]:
+    """`trot run -q MISSION --out OUT ...` as this interpreter runs it."""
+    return [sys.executable, "-m", "trotcli", "run", "-q", str(mission), "--out", str(out), *extra]
+
+
 def udp_args(mission: Path, emu_port: int, out: Path, *extra: str, local_port: int = 0):
-    return [
-        sys.executable,
-        "-m",
-        "trotcli",
-        "run",
-        "-q",
-        str(mission),
+    return run_args(
+        mission,
+        out,
         "--backend",
         "udp",
         "--robot-ip",
@@ -75,10 +76,8 @@ def udp_args(mission: Path, emu_port: int, out: Path, *extra: str, local_port: i
         "127.0.0.1",
         "--local-port",
         str(local_port),
-        "--out",
-        str(out),
         *extra,
-    ]
+    )
 
 
 def run_udp(mission: Path, emu_port: int, out: Path, *extra: str, local_port: int = 0, timeout=120):
@@ -110,16 +109,7 @@ def backend_stats(log: Path) -> dict:
 
 def test_velocity_script_over_udp_matches_the_direct_simulator(robot, mission, tmp_path):
     r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "trotcli",
-            "run",
-            "-q",
-            str(mission),
-            "--out",
-            str(tmp_path / "sim"),
-        ],
+        run_args(mission, tmp_path / "sim"),
         capture_output=True,
         text=True,
         cwd=ROOT,

@@ -92,7 +92,7 @@ class VelocityCommander:
             self.next += self.period
         return u
 
-    def track(self, t: float, state: RobotState):
+    def track(self, t: float, state: RobotState, yaw: float):
         return _NAN3, _NAN3
 
 
@@ -125,8 +125,10 @@ class TrackerCommander:
         if self.mission.frame == "start":
             self.ref.anchor(self._X(state))
 
-    def _X(self, state: RobotState):
-        return self.tracker.point(state.pos[0], state.pos[1], yaw_of(state.quat))
+    def _X(self, state: RobotState, yaw: float | None = None):
+        if yaw is None:
+            yaw = yaw_of(state.quat)
+        return self.tracker.point(state.pos[0], state.pos[1], yaw)
 
     def command(self, t: float, state: RobotState):
         if t >= self.next - 1e-9:
@@ -138,8 +140,10 @@ class TrackerCommander:
             self.next += self.period
         return self.u
 
-    def track(self, t: float, state: RobotState):
-        return self._X(state), self.ref.at(t)[:3]
+    def track(self, t: float, state: RobotState, yaw: float):
+        """The tracked point and its reference at mission time t; ``yaw`` is the trunk's (rad),
+        which the loop has already worked out."""
+        return self._X(state, yaw), self.ref.at(t)[:3]
 
 
 def mission_t_zero(mission: Mission) -> float:
@@ -282,7 +286,7 @@ def _run(
         yaw = yaw_of(state.quat)
         v = body_velocity(state, yaw)
         if tm >= 0.0 and not ending:  # the state this tick acted on, as logged
-            X, X_ref = commander.track(tm, state)
+            X, X_ref = commander.track(tm, state, yaw)
             log.tick(t, state, cmd, ctrl.u, X_ref)
             ts.append(tm)
             us.extend(ctrl.u)
