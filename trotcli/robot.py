@@ -12,6 +12,18 @@ from pathlib import Path
 
 from trotcli.yamlfile import InputError, Section, read_yaml
 
+
+def resolve_urdf(urdf: str) -> Path:
+    """The robot description's ``urdf`` as a file: as given if it exists, else relative to
+    ``pybullet_data`` (where trot's robots/*.yaml point)."""
+    p = Path(urdf)
+    if p.is_file():
+        return p
+    import pybullet_data  # deferred: only the path lookup is needed, not pybullet itself
+
+    return Path(pybullet_data.getDataPath()) / urdf
+
+
 LEG_NAMES = ("FR", "FL", "RR", "RL")
 JOINT_NAMES = ("hip", "thigh", "calf")
 REPO_ROBOTS = Path(__file__).resolve().parents[1] / "robots"

@@ -12,6 +12,7 @@ import contextlib
 import os
 import random
 import sys
+import tempfile
 import time
 from math import cos, sin, sqrt
 
@@ -43,9 +44,10 @@ with _quiet_native_output():  # the module prints its build time when imported
 import pybullet_data  # noqa: E402
 from pybullet_utils.bullet_client import BulletClient  # noqa: E402
 
+from trotcli.backends.merged_urdf import merged_urdf  # noqa: E402
 from trotcli.control.types import JointCommand, RobotState  # noqa: E402
 from trotcli.geometry import quat_rotate  # noqa: E402
-from trotcli.robot import JOINT_NAMES, LEG_NAMES, Robot  # noqa: E402
+from trotcli.robot import JOINT_NAMES, LEG_NAMES, Robot, resolve_urdf  # noqa: E402
 
 
 class SimError(RuntimeError):
@@ -84,7 +86,7 @@ class PyBulletBackend:
         p.setPhysicsEngineParameter(numSolverIterations=sim.solver_iterations)
         self.plane = p.loadURDF("plane.urdf")
         p.changeDynamics(self.plane, -1, lateralFriction=1.0)  # friction multiplies: feet set μ
-        self.body = p.loadURDF(robot.urdf, [0, 0, sim.start_height], useFixedBase=False)
+        self.body = self._load_robot(gui)
         names = {}
         for j in range(p.getNumJoints(self.body)):
             info = p.getJointInfo(self.body, j)
@@ -105,6 +107,22 @@ class PyBulletBackend:
         self.t = 0.0
         self._tau = [0.0] * 12
         self._wall0 = None
+
+    def _load_robot(self, gui: bool) -> int:
+        """The robot's URDF with its shape-only fixed links merged (the same rigid bodies, a
+        cheaper step: see trotcli.backends.merged_urdf); visuals only with a window."""
+        p, cid = self.p, self.p._client
+        toes = {f"{leg}_toe" for leg in LEG_NAMES}
+        text = merged_urdf(p, cid, resolve_urdf(self.robot.urdf), keep=toes)
+        flags = pybullet.URDF_USE_INERTIA_FROM_FILE
+        if not gui:
+            flags |= pybullet.URDF_IGNORE_VISUAL_SHAPES  # 10x faster to load, same dynamics
+        with tempfile.TemporaryDirectory(prefix="trot-urdf-") as tmp:
+            path = os.path.join(tmp, "robot.urdf")
+            with open(path, "w") as f:
+                f.write(text)
+            start = [0, 0, self.robot.sim.start_height]
+            return p.loadURDF(path, start, useFixedBase=False, flags=flags)
 
     def reset(self, start: tuple[float, float, float] | None = None) -> RobotState:
         """Spawn the robot lying down (legs folded), joints jittered by the seed.

@@ -18,10 +18,10 @@ import math
 import struct
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
-from pathlib import Path
 
 from trotcli.log import wire
 from trotcli.log.schemas import WORLD_FRAME
+from trotcli.robot import resolve_urdf  # noqa: F401 - re-exported for the log's readers
 
 Quat = tuple[float, float, float, float]  # x, y, z, w (Foxglove's order)
 Vec3 = tuple[float, float, float]
@@ -47,17 +47,6 @@ class Joint:
     @property
     def moves(self) -> bool:
         return self.type != "fixed"
-
-
-def resolve_urdf(urdf: str) -> Path:
-    """The robot description's ``urdf`` as a file: as given if it exists, else relative to
-    ``pybullet_data`` (where trot's robots/*.yaml point)."""
-    p = Path(urdf)
-    if p.is_file():
-        return p
-    import pybullet_data  # deferred: only the path lookup is needed, not pybullet itself
-
-    return Path(pybullet_data.getDataPath()) / urdf
 
 
 def _floats(text: str | None, default: Vec3) -> Vec3:
