@@ -51,12 +51,32 @@ def analyze_time(path: Path, n: int = 5) -> float:
     return statistics.median(times)
 
 
+def cpu_reference() -> float:
+    """ms for a fixed pure-Python loop: how fast this machine is at the moment. Shared VMs
+    drift (this one between about 125 and 190 ms within minutes); read the real-time factors
+    beside it."""
+
+    def loop() -> float:
+        s = 0.0
+        for i in range(3_000_000):
+            s += i * 0.5
+        return s
+
+    times = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        loop()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times) * 1e3
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--no-long", action="store_true", help="skip the 10-minute log")
     a = ap.parse_args()
     m = load_mission(ROOT / "missions" / "lemniscate.yaml")
+    ref_before = cpu_reference()
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp)
         with_log, without, path = [], [], None
@@ -64,6 +84,11 @@ def main() -> None:
             rtf, path = one_run(m, out)
             with_log.append(rtf)
             without.append(one_run(m, None)[0])
+        ref_after = cpu_reference()
+        print(
+            f"machine speed: pure-Python reference loop {ref_before:.0f} ms before, "
+            f"{ref_after:.0f} ms after (lower is faster)"
+        )
         robot_s = m.duration + mission_t_zero(m)
         mb_min = path.stat().st_size / 1e6 / (robot_s / 60.0)
         print(
