@@ -1,0 +1,135 @@
+"""Benchmark: A/B of two source trees on the headless lemniscate, taking turns.
+
+    git worktree add /tmp/base main
+    python benchmarks/ab.py /tmp/base . [--pairs 3] [--turn 50] [--log A,B]
+
+Runs one process per side, each from its own tree. They take turns every ``--turn`` control
+ticks, passing a token through a pipe, and each times only its own turns. A drift in the
+machine's speed (this shared VM moves by 10-40 % within minutes) then hits both sides alike:
+two identical trees come out within about 3 % of each other, where back-to-back runs differ
+by 10 % or more. ``--log yes,no`` logs side A and not side B (default: both log).
+Prints each pair's real-time factors and the median ratio B/A.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+
+def child(root: str, log: bool, rfd: int, wfd: int, turn: int) -> None:
+    sys.path.insert(0, root)
+    from trotcli.backends.pybullet_sim import PyBulletBackend
+    from trotcli.log.runlog import log_path, open_run_log
+    from trotcli.mission import load_mission
+    from trotcli.runner import mission_t_zero, run
+
+    mission = load_mission(Path(root) / "missions" / "lemniscate.yaml")
+    active, start, ticks = [0.0], [0.0], [0]
+
+    def take() -> None:
+        os.read(rfd, 1)
+        start[0] = time.perf_counter()
+
+    def give() -> None:
+        active[0] += time.perf_counter() - start[0]
+        os.write(wfd, b"x")
+
+    step = PyBulletBackend.step
+
+    def taking_turns(self, cmd):
+        ticks[0] += 1
+        if ticks[0] % turn == 0:
+            give()
+            take()
+        return step(self, cmd)
+
+    PyBulletBackend.step = taking_turns
+    with tempfile.TemporaryDirectory() as tmp:
+        be = PyBulletBackend(mission.robot)
+        w = None
+        if log:
+            path = log_path(Path(tmp), mission.name)
+            t0 = mission_t_zero(mission)
+            w = open_run_log(path, mission, t_zero=t0, backend="sim", seed=0)
+        take()
+        res = run(mission, be, log=w)
+        if w is not None:
+            w.close("done")
+        give()
+        print(f"{res.t_robot / active[0]:.4f}", flush=True)
+    os.set_blocking(rfd, False)
+    while True:  # keep passing the token until the other side is done and we are killed
+        time.sleep(0.001)
+        try:
+            if os.read(rfd, 1):
+                os.write(wfd, b"x")
+        except BlockingIOError:
+            pass
+        except OSError:
+            return
+
+
+def pair(a: str, b: str, logs: tuple[bool, bool], turn: int) -> tuple[float, float]:
+    a2b = os.pipe()
+    b2a = os.pipe()
+    sides = [(a, logs[0], b2a[0], a2b[1]), (b, logs[1], a2b[0], b2a[1])]
+    procs = [
+        subprocess.Popen(
+            [sys.executable, __file__, "--child", root, str(int(log)), str(r), str(w), str(turn)],
+            pass_fds=(r, w),
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
+            text=True,
+        )
+        for root, log, r, w in sides
+    ]
+    os.write(b2a[1], b"x")  # A goes first
+    try:
+        out = tuple(float(p.stdout.readline()) for p in procs)
+    finally:
+        for p in procs:
+            p.kill()
+            p.wait()
+        for fd in (*a2b, *b2a):
+            os.close(fd)
+    return out  # type: ignore[return-value]
+
+
+def main() -> None:
+    if len(sys.argv) > 1 and sys.argv[1] == "--child":
+        root, log, r, w, turn = sys.argv[2:7]
+        child(root, log == "1", int(r), int(w), int(turn))
+        return
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("a", help="source tree of side A")
+    ap.add_argument("b", help="source tree of side B")
+    ap.add_argument("--pairs", type=int, default=3)
+    ap.add_argument("--turn", type=int, default=50, help="control ticks per turn")
+    ap.add_argument("--log", default="yes,yes", help="log on side A,B: yes or no each")
+    args = ap.parse_args()
+    logs = tuple(v.strip() == "yes" for v in args.log.split(","))
+    if len(logs) != 2:
+        ap.error("--log takes two values, A,B")
+    a, b = (str(Path(x).resolve()) for x in (args.a, args.b))
+    ratios = []
+    for _ in range(args.pairs):
+        ra, rb = pair(a, b, logs, args.turn)
+        ratios.append(rb / ra)
+        print(f"A {ra:.2f}x  B {rb:.2f}x  B/A {rb / ra:.3f}", flush=True)
+    print(
+        f"lemniscate, taking turns every {args.turn} ticks: B/A median "
+        f"{statistics.median(ratios):.3f} over {len(ratios)} pairs "
+        f"(min {min(ratios):.3f}, max {max(ratios):.3f}); the real-time factors are lower "
+        f"than in a run alone (each turn starts with cold caches), the ratio is the result"
+    )
+
+
+if __name__ == "__main__":
+    main()
