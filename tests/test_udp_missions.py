@@ -146,20 +146,38 @@ def test_twenty_percent_loss_still_completes(robot, mission, tmp_path):
     assert backend_stats(log)["stale_cycles"] > 100  # the loss was real
 
 
-def test_silence_reaches_damping_within_50_ms_of_the_watchdog_deadline(robot, mission, tmp_path):
+def _new_state_times(d) -> np.ndarray:
+    """Loop times of the ticks that saw a new state (the backend's clock moves only with new
+    frames), in the loop's own time, which trips are stamped in."""
+    t_state = d.ticks.t + d.ticks.t_lag
+    return d.ticks.t[np.flatnonzero(np.diff(t_state) > 5e-4) + 1]  # t_lag is float32
+
+
+def _silence_run(robot, mission, out):
     with Emulator(robot, port=0, faults=Faults(silent_after=2.5)) as emu:
-        r = run_udp(mission, emu.address[1], tmp_path)
+        r = run_udp(mission, emu.address[1], out)
+    d = read_log(only_log(out))
+    return r, d, [e for e in d.events if e.kind == "safety.watchdog"]
+
+
+def test_silence_reaches_damping_within_50_ms_of_the_watchdog_deadline(robot, mission, tmp_path):
+    # This VM now and then stalls a process for 30-40 ms, and the 30 ms watchdog rightly takes
+    # that for a dead link (seen in CI: "no valid state for 31.9 ms" at 1.81 s, states still
+    # arriving until 2.44 s). A run whose trip came while the emulator was still serving, so
+    # not from its silence, is run again, up to three times; every other outcome is judged,
+    # and a watchdog that trips early every time still fails.
+    for attempt in range(3):
+        r, d, trip = _silence_run(robot, mission, tmp_path / f"run{attempt}")
+        new = _new_state_times(d)
+        if len(trip) == 1 and new[-1] > trip[0].t + 0.1:
+            print(f"run {attempt}: tripped at {trip[0].t:.2f} s, before the silence; again")
+            continue
+        break
     assert r.returncode == 1
     assert "safety trip" in r.stderr and "Traceback" not in r.stderr
-    d = read_log(only_log(tmp_path))
     assert not d.truncated  # a complete log, ending in the abort
-    trip = [e for e in d.events if e.kind == "safety.watchdog"]
     assert len(trip) == 1
-    # the tick that last saw a new state (the backend's clock moves only with new frames),
-    # in the loop's own time, which the trip is stamped in
-    t_state = d.ticks.t + d.ticks.t_lag
-    k_last = int(np.flatnonzero(np.diff(t_state) > 5e-4)[-1]) + 1  # t_lag is float32
-    deadline = float(d.ticks.t[k_last]) + 0.030
+    deadline = float(new[-1]) + 0.030  # the last new state, plus the watchdog
     assert -0.004 <= trip[0].t - deadline <= 0.050, (trip[0].t, deadline)
     after = d.ticks.t > trip[0].t + 0.003
     assert np.all(d.ticks.kp[after] == 0.0)  # damping: no position gain
