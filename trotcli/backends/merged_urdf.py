@@ -1,11 +1,13 @@
 """The A1 for PyBullet with its shape-only fixed links merged into their parents.
 
-A Featherstone step costs time per link, and the A1 URDF carries five links that exist only to
-hang a shape on: ``imu_link`` on the trunk and an ``upper_shoulder`` collision cylinder on each
-hip, all leaves on fixed joints. A fixed joint is rigid, so parent and child are one rigid body:
+A Featherstone step costs time per link, and the A1 URDF carries links that exist only to hang
+a shape on: an ``upper_shoulder`` collision cylinder on each hip (and ``imu_link`` on the
+trunk), leaves on fixed joints. A fixed joint is rigid, so parent and child are one rigid body:
 merging the child's mass, centre of mass and inertia into the parent's (parallel-axis theorem)
-and its shapes into the parent's changes nothing physical, and makes a physics step of the A1
-about 15 % cheaper (16 links instead of 21). The feet stay links: contacts are read per foot.
+and its shapes into the parent's changes nothing physical. The four shoulders merged make a
+physics step of the A1 12 % cheaper (17 links instead of 21). The feet stay links (contacts are
+read per foot), and nothing is merged into the root: PyBullet reports the base pose as its
+inertial frame's, which must stay the trunk frame, so ``imu_link`` stays too.
 
 The inertias written are the ones PyBullet itself uses for the original file, read from a load
 of it: without ``URDF_USE_INERTIA_FROM_FILE`` PyBullet ignores ``<inertia>`` and derives each
