@@ -98,7 +98,9 @@ def _body_inertia(p, cid: int, urdf: str) -> dict[str, tuple[float, np.ndarray, 
 
 def merged_urdf(p, cid: int, urdf: str | Path, keep: set[str]) -> str:
     """URDF text for ``urdf`` with every leaf link on a fixed joint merged into its parent,
-    except the links named in ``keep``, and every link's inertial the one PyBullet uses.
+    except the links named in ``keep`` and those on the root, and every link's inertial the
+    one PyBullet uses. Mesh file names become absolute paths, so the text can be written
+    anywhere.
 
     Load the result with ``URDF_USE_INERTIA_FROM_FILE``. ``p`` is the pybullet module (or a
     client) and ``cid`` a connected client, used for one load of ``urdf``.
@@ -129,7 +131,7 @@ def merged_urdf(p, cid: int, urdf: str | Path, keep: set[str]) -> str:
         c2 = t + r @ c2
         i2 = r @ i2 @ r.T
         m = m1 + m2
-        c = (m1 * c1 + m2 * c2) / m
+        c = (m1 * c1 + m2 * c2) / m if m > 0.0 else c1  # two massless links stay massless
         tensor = np.zeros((3, 3))
         for mk, ck, ik in ((m1, c1, i1), (m2, c2, i2)):
             d = ck - c
