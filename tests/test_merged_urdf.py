@@ -27,13 +27,15 @@ def client():
     pybullet.disconnect(cid)
 
 
-def _load_text(cid: int, text: str, flags: int) -> int:
+def _load_text(cid: int, text: str, flags: int, start=(0, 0, 0), fixed: bool = True) -> int:
+    """Load URDF text. Fixed base by default: PyBullet's inverse dynamics takes no floating one."""
     with tempfile.TemporaryDirectory() as tmp:
         path = os.path.join(tmp, "m.urdf")
         with open(path, "w") as f:
             f.write(text)
-        # fixed base: PyBullet's inverse dynamics takes no floating base
-        return pybullet.loadURDF(path, useFixedBase=True, flags=flags, physicsClientId=cid)
+        return pybullet.loadURDF(
+            path, list(start), useFixedBase=fixed, flags=flags, physicsClientId=cid
+        )
 
 
 def _movable(cid: int, body: int) -> list[int]:
@@ -156,13 +158,7 @@ def test_the_merged_a1_moves_as_the_urdfs_under_the_same_torques(client, robot):
     urdf = resolve_urdf(robot.urdf)
     pybullet.setTimeStep(0.001, physicsClientId=client)
     text = merged_urdf(pybullet, client, urdf, keep=TOES)
-    with tempfile.TemporaryDirectory() as tmp:
-        path = os.path.join(tmp, "m.urdf")
-        with open(path, "w") as f:
-            f.write(text)
-        merged = pybullet.loadURDF(
-            path, [3, 0, 1], flags=pybullet.URDF_USE_INERTIA_FROM_FILE, physicsClientId=client
-        )
+    merged = _load_text(client, text, pybullet.URDF_USE_INERTIA_FROM_FILE, (3, 0, 1), fixed=False)
     original = pybullet.loadURDF(str(urdf), [0, 0, 1], physicsClientId=client)
     bodies = (original, merged)
     js = {b: _movable(client, b) for b in bodies}
