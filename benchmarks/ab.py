@@ -1,13 +1,16 @@
 """Benchmark: A/B of two source trees on the headless lemniscate, taking turns.
 
     git worktree add /tmp/base main
-    python benchmarks/ab.py /tmp/base . [--pairs 3] [--turn 50] [--log A,B]
+    python benchmarks/ab.py /tmp/base . [--pairs 3] [--turn 50] [--log A,B] [--python A,B]
 
 Runs one process per side, each from its own tree. They take turns every ``--turn`` control
 ticks, passing a token through a pipe, and each times only its own turns. A drift in the
 machine's speed (this shared VM moves by 10-40 % within minutes) then hits both sides alike:
 two identical trees come out within about 3 % of each other, where back-to-back runs differ
 by 10 % or more. ``--log yes,no`` logs side A and not side B (default: both log).
+``--python A,B`` runs each side under its own interpreter (each with trot's dependencies
+installed; default: this one for both), e.g. ``--python .venv/bin/python,/tmp/sysvenv/bin/python``
+with the same tree twice, to compare CPython builds.
 Prints each pair's real-time factors and the median ratio B/A.
 """
 
@@ -76,19 +79,21 @@ def child(root: str, log: bool, rfd: int, wfd: int, turn: int) -> None:
             return
 
 
-def pair(a: str, b: str, logs: tuple[bool, bool], turn: int) -> tuple[float, float]:
+def pair(
+    a: str, b: str, logs: tuple[bool, bool], turn: int, pythons: tuple[str, str]
+) -> tuple[float, float]:
     a2b = os.pipe()
     b2a = os.pipe()
-    sides = [(a, logs[0], b2a[0], a2b[1]), (b, logs[1], a2b[0], b2a[1])]
+    sides = [(a, logs[0], b2a[0], a2b[1], pythons[0]), (b, logs[1], a2b[0], b2a[1], pythons[1])]
     procs = [
         subprocess.Popen(
-            [sys.executable, __file__, "--child", root, str(int(log)), str(r), str(w), str(turn)],
+            [py, __file__, "--child", root, str(int(log)), str(r), str(w), str(turn)],
             pass_fds=(r, w),
             stdout=subprocess.PIPE,
             stderr=subprocess.DEVNULL,
             text=True,
         )
-        for root, log, r, w in sides
+        for root, log, r, w, py in sides
     ]
     os.write(b2a[1], b"x")  # A goes first
     try:
@@ -113,14 +118,18 @@ def main() -> None:
     ap.add_argument("--pairs", type=int, default=3)
     ap.add_argument("--turn", type=int, default=50, help="control ticks per turn")
     ap.add_argument("--log", default="yes,yes", help="log on side A,B: yes or no each")
+    ap.add_argument("--python", default="", help="interpreter of side A,B (default: this one)")
     args = ap.parse_args()
     logs = tuple(v.strip() == "yes" for v in args.log.split(","))
     if len(logs) != 2:
         ap.error("--log takes two values, A,B")
+    pythons = tuple(args.python.split(",")) if args.python else (sys.executable,) * 2
+    if len(pythons) != 2:
+        ap.error("--python takes two interpreters, A,B")
     a, b = (str(Path(x).resolve()) for x in (args.a, args.b))
     ratios = []
     for _ in range(args.pairs):
-        ra, rb = pair(a, b, logs, args.turn)
+        ra, rb = pair(a, b, logs, args.turn, pythons)
         ratios.append(rb / ra)
         print(f"A {ra:.2f}x  B {rb:.2f}x  B/A {rb / ra:.3f}", flush=True)
     print(

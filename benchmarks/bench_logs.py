@@ -3,8 +3,10 @@
     python benchmarks/bench_logs.py [--repeats R] [--no-long]
 
 Prints the headless loop's real-time factor for the paper's lemniscate (90 s) with and without
-logging (medians), the log's size per minute of robot time, and the time `trot analyze`
-needs (read + metrics, in-process, median of 5) for that log and for a 10-minute one.
+logging (medians, the logged/unlogged ratio of each interleaved pair, and the fastest run),
+the log's size per minute of robot time, and the time `trot analyze` needs (read + metrics,
+in-process, median of 5) for that log and for a 10-minute one. A pure-Python reference loop,
+timed before and after, says how fast the (shared) machine was meanwhile.
 """
 
 from __future__ import annotations
@@ -91,11 +93,19 @@ def main() -> None:
         )
         robot_s = m.duration + mission_t_zero(m)
         mb_min = path.stat().st_size / 1e6 / (robot_s / 60.0)
+        ratios = [w / n for w, n in zip(with_log, without, strict=True)]
         print(
             f"lemniscate 90 s, headless, physics 1 kHz, control 500 Hz: real-time factor "
             f"median {statistics.median(with_log):.1f}x with logging, "
-            f"{statistics.median(without):.1f}x without (ratio "
-            f"{statistics.median(with_log) / statistics.median(without):.2f}; target >= 12x)"
+            f"{statistics.median(without):.1f}x without (target >= 12x); logged/unlogged "
+            f"per pair: median {statistics.median(ratios):.2f}"
+        )
+        # A neighbour on the VM only ever slows a run down, so the fastest of the repeats is
+        # the best estimate of what the code itself costs (timeit's reasoning); the medians
+        # are what a user gets on the machine as it was.
+        print(
+            f"fastest of {a.repeats}: {max(with_log):.1f}x with logging, "
+            f"{max(without):.1f}x without"
         )
         print(
             f"log size: {path.stat().st_size / 1e6:.1f} MB for {robot_s:.0f} s of robot time = "
