@@ -16,7 +16,7 @@ import pytest
 from trotcli.log import read_log, recover
 from trotcli.log.schemas import round_f32
 from trotcli.log.synthetic import Written, a1, write_synthetic
-from trotcli.log.urdf import resolve_urdf
+from trotcli.robot import resolve_urdf
 
 rr_chunk = pytest.importorskip("rerun.chunk")
 

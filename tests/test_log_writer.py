@@ -19,7 +19,8 @@ from trotcli.log import LogError, LogWriter, read_log
 from trotcli.log.scan import RawMessage, Scanner
 from trotcli.log.schemas import TICK, TICK_ROUNDED, round_f32
 from trotcli.log.synthetic import Written, a1, synthetic_ticks, write_synthetic
-from trotcli.log.urdf import resolve_urdf, viewer_urdf
+from trotcli.log.urdf import viewer_urdf
+from trotcli.robot import resolve_urdf
 
 SECONDS = 3.0
 START_NS = 1_700_000_000_123_456_789

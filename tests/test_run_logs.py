@@ -18,8 +18,8 @@ from test_log_rerun import column, convert, entities
 
 from trotcli.control.types import JointCommand, RobotState
 from trotcli.log import LogWriter, read_log
-from trotcli.log.urdf import resolve_urdf
 from trotcli.mission import load_mission
+from trotcli.robot import resolve_urdf
 
 ROOT = Path(__file__).resolve().parents[1]
 LINE = """kind: curve

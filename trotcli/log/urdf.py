@@ -21,7 +21,6 @@ from dataclasses import dataclass
 
 from trotcli.log import wire
 from trotcli.log.schemas import WORLD_FRAME
-from trotcli.robot import resolve_urdf  # noqa: F401 - re-exported for the log's readers
 
 Quat = tuple[float, float, float, float]  # x, y, z, w (Foxglove's order)
 Vec3 = tuple[float, float, float]

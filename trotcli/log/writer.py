@@ -34,8 +34,8 @@ from trotcli.control.types import JointCommand, RobotState
 from trotcli.log import cdr, schemas
 from trotcli.log.mcapfile import McapFile
 from trotcli.log.schemas import STEP, TICK
-from trotcli.log.urdf import TransformTree, resolve_urdf, viewer_urdf
-from trotcli.robot import LEG_NAMES, Robot
+from trotcli.log.urdf import TransformTree, viewer_urdf
+from trotcli.robot import LEG_NAMES, Robot, resolve_urdf
 
 _F32_MAX = float(np.finfo(np.float32).max)
 
