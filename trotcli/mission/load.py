@@ -62,6 +62,9 @@ class Mission:
     tracker: TrackerConfig | None = None
     frame: str = "world"
     expect: list[Expectation] = field(default_factory=list)
+    # what loading changed or doubts but does not refuse (say, a step the smoother ramps):
+    # validate prints them, the runner logs them as events
+    warnings: list[str] = field(default_factory=list)
 
     @property
     def duration(self) -> float:
