@@ -38,6 +38,11 @@ joints:
   velocity_limit: 21.0           # rad/s
   kp_max: 200.0                  # N·m/rad, largest gain the safety layer lets through
   kd_max: 10.0                   # N·m·s/rad
+  # What the motors add at each joint, which a URDF cannot carry (MuJoCo's model uses them;
+  # PyBullet's has none). Values as MuJoCo Menagerie's unitree_a1 (README, "MuJoCo").
+  armature: {hip: 0.01, thigh: 0.01, calf: 0.01}   # kg·m², reflected rotor inertia: ~1e-4 rotor × 9.1² gear
+  damping: {hip: 1.0, thigh: 2.0, calf: 2.0}       # N·m·s/rad, viscous joint friction
+  frictionloss: {hip: 0.2, thigh: 0.2, calf: 0.2}  # N·m, dry joint friction
 
 controller:
   rate: 500.0                    # Hz, controller tick (the A1's motor boards take commands at 500 Hz)
@@ -68,3 +73,9 @@ sim:
   start_height: 0.118            # m, trunk origin at spawn, legs folded (the A1 lying down)
   start_q: [0.0, 1.325, -2.65]   # rad, hip/thigh/calf of every leg at spawn
   start_noise: 0.02              # rad, uniform joint-angle jitter at spawn, drawn from --seed
+
+foot_contact:                    # MuJoCo's foot sphere (geometry.foot_radius; sliding friction: sim.friction)
+  torsional: 0.02                # m, spin friction (a rubber ball's contact patch resists twisting)
+  rolling: 0.01                  # m, rolling friction
+  solref: [0.005, 1.0]           # s, 1: contact spring time constant and damping ratio
+  solimp: [0.9, 0.95, 0.001]     # d0, dwidth, width (m): MuJoCo's default impedance

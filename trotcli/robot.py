@@ -86,6 +86,26 @@ class SimConfig:
 
 
 @dataclass(frozen=True)
+class JointDynamics:
+    """What the motors add at each joint that a URDF cannot carry, per joint kind (hip, thigh,
+    calf). Used by the MuJoCo model; PyBullet's has none of it (its `controller_overrides`)."""
+
+    armature: tuple[float, float, float]  # kg·m², reflected rotor inertia (rotor × gear²)
+    damping: tuple[float, float, float]  # N·m·s/rad, viscous
+    frictionloss: tuple[float, float, float]  # N·m, dry (Coulomb) friction
+
+
+@dataclass(frozen=True)
+class FootContact:
+    """The foot sphere's contact beyond its sliding friction (``sim.friction``): MuJoCo's."""
+
+    torsional: float  # m, spin friction coefficient (torque = torsional · normal force)
+    rolling: float  # m, rolling friction coefficient
+    solref: tuple[float, float]  # (time constant s, damping ratio) of the contact's spring
+    solimp: tuple[float, float, float]  # (d0, dwidth, width m): impedance vs penetration
+
+
+@dataclass(frozen=True)
 class Robot:
     name: str
     source: str
@@ -105,6 +125,9 @@ class Robot:
     fall_height: float
     fall_tilt: float
     sim: SimConfig
+    # defaults only for logs written before these fields existed (robot_from_dict)
+    joint_dynamics: JointDynamics | None = None
+    foot_contact: FootContact | None = None
 
 
 def find_robot(name: str, near: Path | None = None) -> Path:
@@ -225,6 +248,11 @@ def load_robot(path: str | Path) -> Robot:
     velocity_limit = joints.number("velocity_limit", positive=True, unit="rad/s")
     kp_max = joints.number("kp_max", positive=True, unit="N·m/rad")
     kd_max = joints.number("kd_max", positive=True, unit="N·m·s/rad")
+    joint_dynamics = JointDynamics(
+        armature=_per_joint(joints, "armature", hi=1.0, unit="kg·m²"),
+        damping=_per_joint(joints, "damping", hi=50.0, unit="N·m·s/rad"),
+        frictionloss=_per_joint(joints, "frictionloss", hi=torque_limit, unit="N·m"),
+    )
     joints.done()
 
     controller = parse_controller(top.section("controller"), None)
@@ -241,6 +269,7 @@ def load_robot(path: str | Path) -> Robot:
     fall_tilt = fall.number("max_tilt", positive=True, unit="rad")
     fall.done()
     sim = parse_sim(top.section("sim"), None)
+    foot_contact = _foot_contact(top.section("foot_contact"), sim.physics_rate)
     top.done()
     return Robot(
         name=name,
@@ -261,7 +290,39 @@ def load_robot(path: str | Path) -> Robot:
         fall_height=fall_height,
         fall_tilt=fall_tilt,
         sim=sim,
+        joint_dynamics=joint_dynamics,
+        foot_contact=foot_contact,
     )
+
+
+def _per_joint(sec: Section, key: str, *, hi: float, unit: str) -> tuple[float, float, float]:
+    """``key: {hip: A, thigh: B, calf: C}``, each in [0, hi]."""
+    sub = sec.section(key)
+    out = tuple(sub.number(jn, lo=0.0, hi=hi, unit=unit) for jn in JOINT_NAMES)
+    sub.done()
+    return out
+
+
+def _foot_contact(sec: Section, physics_rate: float) -> FootContact:
+    torsional = sec.number("torsional", lo=0.0, hi=1.0, unit="m")
+    rolling = sec.number("rolling", lo=0.0, hi=1.0, unit="m")
+    solref = sec.vector("solref", 2, unit="s, 1")
+    # MuJoCo needs the spring's time constant to span two physics steps to stay stable
+    if solref[0] < 2.0 / physics_rate or solref[0] > 1.0:
+        raise sec.error(
+            "solref",
+            f"time constant must be in [{2.0 / physics_rate:g}, 1] s (two physics steps at "
+            f"sim.physics_rate {physics_rate:g} Hz), got {solref[0]:g} s",
+        )
+    if not 0.0 < solref[1] <= 10.0:
+        raise sec.error("solref", f"damping ratio must be in (0, 10], got {solref[1]:g}")
+    solimp = sec.vector("solimp", 3, unit="1, 1, m")
+    if not (0.0 < solimp[0] <= solimp[1] < 1.0):
+        raise sec.error("solimp", f"need 0 < d0 <= dwidth < 1, got {solimp[0]:g}, {solimp[1]:g}")
+    if not 0.0 < solimp[2] <= 0.1:
+        raise sec.error("solimp", f"width must be in (0, 0.1] m, got {solimp[2]:g} m")
+    sec.done()
+    return FootContact(torsional, rolling, solref, solimp)
 
 
 def parse_sim(sec: Section, base: SimConfig | None) -> SimConfig:
@@ -321,6 +382,7 @@ def robot_from_dict(d: dict) -> Robot:
         for leg in d["legs"]
     )
     sim = d["sim"]
+    jd, fc = d.get("joint_dynamics"), d.get("foot_contact")
     return Robot(
         **{
             **d,
@@ -331,5 +393,15 @@ def robot_from_dict(d: dict) -> Robot:
             "controller": ControllerConfig(**d["controller"]),
             "limits": CommandLimits(**d["limits"]),
             "sim": SimConfig(**{**sim, "start_q": tuple(sim["start_q"])}),
+            "joint_dynamics": (
+                JointDynamics(**{k: tuple(v) for k, v in jd.items()}) if jd else None
+            ),
+            "foot_contact": (
+                FootContact(
+                    fc["torsional"], fc["rolling"], tuple(fc["solref"]), tuple(fc["solimp"])
+                )
+                if fc
+                else None
+            ),
         }
     )
