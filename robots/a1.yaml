@@ -55,6 +55,7 @@ controller:
   t_stand: 2.0                   # s, quintic from the current feet to the standing pose
   t_hold: 0.5                    # s, stand still before the first step (the trunk settles)
   liftoff_hold: 0.005            # s, a swing leg keeps its stance feed-forward this long
+  friction_ff: 0.0               # fraction of joints.damping/frictionloss fed forward at q̇_ref (PyBullet's model has none)
 
 command_limits:                  # the controller saturates U = (vx, vy, omega) to these
   vx: 1.0                        # m/s

@@ -61,6 +61,9 @@ class ControllerConfig:
     t_stand: float  # s
     t_hold: float  # s
     liftoff_hold: float  # s
+    # fraction of the joints' damping and friction (joints.*) fed forward at q̇_ref; the
+    # default only for logs written before the field existed
+    friction_ff: float = 0.0
 
     @property
     def dt(self) -> float:
@@ -174,6 +177,7 @@ def parse_controller(sec: Section, base: ControllerConfig | None) -> ControllerC
         t_stand=get("t_stand", lo=0.2, unit="s"),
         t_hold=get("t_hold", lo=0.0, unit="s"),
         liftoff_hold=get("liftoff_hold", lo=0.0, unit="s"),
+        friction_ff=get("friction_ff", lo=0.0, hi=1.0),
     )
     sec.done()
     if cfg.h_cl >= cfg.h0:

@@ -10,11 +10,16 @@ Two deliberate departures from the paper, both measured (README, "Controller"):
   of adding ω·t_s to the rear legs only, which pivots the body about the front feet;
 - stance moves the foot at constant velocity and the swing lands with that velocity
   (ground-speed matching), so the body is not asked to stop and restart at every step.
+With ``friction_ff`` > 0 the joints' own viscous damping and dry friction (the robot file's
+``joints.damping`` and ``frictionloss``) are fed forward at q̇_ref, so the PD does not lag
+behind a moving reference (a motor with friction otherwise undershoots every command).
 Start-up: limp for t_limp, then a quintic from wherever the feet are to the standing pose over
 t_stand with the support force ramped in, then the trot starts with FR+RL in stance.
 """
 
 from __future__ import annotations
+
+from math import tanh
 
 from trotcli.control.feedforward import G, gravity_model, pair_forces
 from trotcli.control.gait import PAIRS, leg_phase, step_index
@@ -24,6 +29,7 @@ from trotcli.control.types import LIMP, STANCE, STAND, SWING, JointCommand, Robo
 from trotcli.robot import Robot
 
 LIMPING, STANDING, TROTTING = "limp", "stand", "trot"
+FRICTION_EPS = 0.1  # rad/s: the dry-friction feed-forward is tanh-smoothed over this q̇_ref
 
 
 class _Plan:
@@ -83,6 +89,13 @@ class Controller:
         self._mg = robot.mass * G
         self._geo = [(leg.d, leg.l1, leg.l2) for leg in robot.legs]
         self._gravity = [gravity_model(leg) for leg in robot.legs]
+        jd, f = robot.joint_dynamics, c.friction_ff
+        # per joint (damping, dry friction), scaled, fed forward at q̇_ref; None: off
+        self._friction = (
+            [(f * jd.damping[k % 3], f * jd.frictionloss[k % 3]) for k in range(12)]
+            if f > 0.0 and jd is not None
+            else None
+        )
         self.reset()
 
     def reset(self) -> None:
@@ -118,11 +131,20 @@ class Controller:
             z = [0.0] * 12
             return JointCommand(list(state.q), list(z), list(z), list(z), z, [LIMP] * 4)
         if t < self.t_trot0:
-            return self._stand(t, state)
-        if self.mode != TROTTING:
-            self.mode = TROTTING
-        self.u = self.saturate(u)
-        return self._trot(t, state)
+            cmd = self._stand(t, state)
+        else:
+            if self.mode != TROTTING:
+                self.mode = TROTTING
+            self.u = self.saturate(u)
+            cmd = self._trot(t, state)
+        fr = self._friction
+        if fr is not None:
+            eps = FRICTION_EPS
+            cmd.tau = [
+                tau + b * w + c_ * tanh(w / eps)
+                for tau, w, (b, c_) in zip(cmd.tau, cmd.dq, fr, strict=True)
+            ]
+        return cmd
 
     def _measured_feet(self, state: RobotState):
         """Foot positions (hip frame) and Jacobians at the measured joint angles."""
