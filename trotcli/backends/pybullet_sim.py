@@ -61,7 +61,14 @@ class PyBulletBackend:
     """Simulated A1. `reset()` spawns it, `step(cmd)` advances one control period."""
 
     name = "sim"
+    engine = "pybullet"
+    simulated = True
+    has_pose_stream = False
     state_age = 0.0  # s: the simulator's state is always the current one
+    # PyBullet's A1 has no rotor armature (the URDF cannot carry it): an explicit damping
+    # torque held for one 1 ms step chatters the calf once Kd·Δt/I_calf ≳ 1, which the
+    # authors' Kd = 10 crosses (I_calf about the knee 0.0049 kg·m² here: 10·0.001/0.0049 ≈ 2)
+    controller_overrides: dict[str, float] = {"kd": 5.0}
 
     def __init__(self, robot: Robot, *, gui: bool = False, realtime: bool = False, seed: int = 0):
         self.robot = robot
@@ -225,6 +232,9 @@ class PyBulletBackend:
 
     def stats(self) -> dict:
         return {"physics_steps": self._k}
+
+    def warnings(self) -> list[str]:
+        return []
 
     def close(self) -> None:
         with contextlib.suppress(pybullet.error):

@@ -158,6 +158,9 @@ class UdpBackend:
     """
 
     name = "udp"
+    engine = ""  # a robot, not a simulator (trotcli.backends.base.Backend)
+    simulated = False
+    controller_overrides: dict[str, float] = {}  # the robot's own controller block applies
 
     def __init__(
         self,

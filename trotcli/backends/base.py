@@ -1,0 +1,65 @@
+"""What a backend is: the contract between the runner and a simulator or a robot.
+
+The runner reads only what is here. Capabilities are attributes, so the loop asks
+``backend.simulated`` instead of comparing names, and a third engine is one new module that
+satisfies :class:`Backend` (plus its entry in :data:`trotcli.backends.SIM_ENGINES`).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Protocol, runtime_checkable
+
+from trotcli.control.types import JointCommand, RobotState
+
+
+@runtime_checkable
+class Backend(Protocol):
+    """Where joint commands go and robot state comes from, one control period at a time.
+
+    Attributes (capabilities):
+
+    name
+        The ``--backend`` value that selects it (``sim`` is PyBullet, the default engine).
+    engine
+        The physics engine of a simulator (``pybullet``, ``mujoco``), ``""`` for a robot.
+    simulated
+        True: the state is exact and the run ends at the mission's end, a fall ends it at
+        once (there is nothing to save). False: a robot, damped down at the end.
+    has_pose_stream
+        True if the world pose comes from an external stream whose silence is a fault
+        (motion capture): the runner then watches ``pose_age``.
+    controller_overrides
+        Controller values (``robots/*.yaml`` ``controller:`` keys) this engine needs instead
+        of the robot's, because of a deficiency of the engine's model, never of the robot:
+        applied under a mission's own ``controller:`` overrides. Empty for a faithful model.
+    state_age
+        s since the state returned last was measured (0 in simulation); the watchdog reads it.
+    """
+
+    name: str
+    engine: str
+    simulated: bool
+    has_pose_stream: bool
+    controller_overrides: dict[str, float]
+    state_age: float
+
+    def reset(self, start: tuple[float, float, float] | None = None) -> RobotState:
+        """Start (spawn, or connect) and return the first state. ``start``: the trunk
+        origin's (x, y, yaw) in the world, for a simulator (a robot is where it is)."""
+        ...
+
+    def step(self, cmd: JointCommand) -> RobotState:
+        """Apply ``cmd`` for one control period and return the state after it."""
+        ...
+
+    def warnings(self) -> list[str]:
+        """What a user must know about this backend's results, one line each (logged)."""
+        ...
+
+    def stats(self) -> dict[str, Any]:
+        """Counters for the log's last event (physics steps, dropped packets, ...)."""
+        ...
+
+    def close(self) -> None:
+        """Release the engine or the socket; safe to call twice."""
+        ...

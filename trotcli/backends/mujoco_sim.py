@@ -1,0 +1,283 @@
+"""The simulated A1 in MuJoCo: built by trot from the robot file and its URDF, motor PD in MuJoCo.
+
+The model is MuJoCo's URDF compiler's load of the robot's URDF (``MjSpec``) with the URDF's
+``<inertial>`` values as written (Unitree's), plus what the URDF cannot carry, from the robot
+file: a free joint on the trunk, each joint's rotor armature, viscous damping and friction loss
+(``joints.armature``, ``damping``, ``frictionloss``), the foot sphere's contact
+(``foot_contact``; sliding friction ``sim.friction``) and the torque limit (``joints.torque_limit``)
+as the actuators' force range. Fixed links are fused into their parents (MuJoCo's
+``fusestatic``: one rigid body, the same dynamics): 13 bodies, the toe sphere a geom of the calf.
+
+The motor PD is closed inside MuJoCo at every physics step, as the A1's motor boards do: each
+joint's actuator is ``force = ctrl + b1·q + b2·q̇`` with ``b1 = -Kp``, ``b2 = -Kd`` and
+``ctrl = τ_ff + Kp·q_ref + Kd·q̇_ref``, which is ``τ_ff + Kp (q_ref - q) + Kd (q̇_ref - q̇)``
+clamped to the torque limit; one ``mj_step(m, d, n)`` call runs a control period's n steps.
+Fixed time step, no wall clock inside the loop: a mission and a seed give one trajectory.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import random
+import time
+from math import cos, sin, sqrt
+
+import mujoco
+
+from trotcli.control.types import JointCommand, RobotState
+from trotcli.robot import JOINT_NAMES, LEG_NAMES, Robot, resolve_urdf
+
+_URDF_JOINT = {"hip": "hip_joint", "thigh": "upper_joint", "calf": "lower_joint"}
+
+
+class SimError(RuntimeError):
+    """The simulator cannot start (one line, for the user)."""
+
+
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    return text or type(exc).__name__
+
+
+def build_spec(robot: Robot) -> mujoco.MjSpec:
+    """The A1 as an MjSpec: the URDF, a free joint, the robot file's actuator and contact facts."""
+    urdf = resolve_urdf(robot.urdf)
+    jd, fc = robot.joint_dynamics, robot.foot_contact
+    if jd is None or fc is None:  # only a log written before these fields existed lacks them
+        missing = "joints.armature/damping/frictionloss" if jd is None else "foot_contact"
+        raise SimError(f"{robot.source}: {missing}: required by the MuJoCo model")
+    try:
+        spec = mujoco.MjSpec.from_file(str(urdf))
+    except Exception as exc:  # MuJoCo reports a bad file as ValueError, a missing one too
+        raise SimError(f"{urdf}: MuJoCo cannot read the URDF: {_one_line(exc)}") from None
+    sim = robot.sim
+    opt = spec.option
+    opt.timestep = 1.0 / sim.physics_rate
+    # Euler (MuJoCo's default; joint damping is integrated implicitly): the actuator's PD
+    # stays an explicit torque held for one step, as on the motor boards and in PyBullet
+    opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
+    opt.iterations = sim.solver_iterations
+    opt.cone = mujoco.mjtCone.mjCONE_PYRAMIDAL
+    spec.compiler.fusestatic = True  # fixed links are one rigid body with their parent
+    trunk = spec.body("trunk")
+    if trunk is None:
+        raise SimError(f"{urdf}: no link named 'trunk' to hang the free joint on")
+    trunk.add_freejoint(name="root")
+    # no self-collision, as PyBullet loads a URDF: the robot's shapes touch only the floor
+    for body in spec.bodies:
+        for g in body.geoms:
+            g.contype, g.conaffinity = 0, 1
+    spec.worldbody.add_geom(
+        name="floor",
+        type=mujoco.mjtGeom.mjGEOM_PLANE,
+        size=[0.0, 0.0, 1.0],
+        friction=[1.0, 0.0, 0.0],
+        contype=1,
+        conaffinity=0,
+    )
+    for leg in LEG_NAMES:
+        for k, jn in enumerate(JOINT_NAMES):
+            name = f"{leg}_{_URDF_JOINT[jn]}"
+            j = spec.joint(name)
+            if j is None:
+                raise SimError(f"{urdf}: no joint named '{name}'")
+            j.armature = jd.armature[k]
+            j.damping = [jd.damping[k], 0.0, 0.0]  # linear term; MuJoCo 4 adds a polynomial
+            j.frictionloss = jd.frictionloss[k]
+            act = spec.add_actuator(
+                name=f"{leg}_{jn}",
+                trntype=mujoco.mjtTrn.mjTRN_JOINT,
+                target=name,
+                gaintype=mujoco.mjtGain.mjGAIN_FIXED,
+                biastype=mujoco.mjtBias.mjBIAS_AFFINE,
+            )
+            act.gainprm[0] = 1.0
+            act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            act.forcerange = [-robot.torque_limit, robot.torque_limit]
+        toe = spec.body(f"{leg}_toe")
+        spheres = [g for g in toe.geoms if g.type == mujoco.mjtGeom.mjGEOM_SPHERE] if toe else []
+        if len(spheres) != 1:
+            raise SimError(f"{urdf}: link {leg}_toe must carry one collision sphere (the foot)")
+        foot = spheres[0]
+        foot.name = f"{leg}_foot"
+        foot.size = [robot.foot_radius, 0.0, 0.0]
+        rolls = fc.torsional > 0 or fc.rolling > 0
+        foot.condim = 6 if rolls else 3
+        foot.friction = [sim.friction, fc.torsional, fc.rolling]
+        foot.priority = 1  # the foot's contact parameters, not a mix with the floor's
+        foot.solref = list(fc.solref)
+        foot.solimp = [fc.solimp[0], fc.solimp[1], fc.solimp[2], 0.5, 2.0]
+    return spec
+
+
+def build_model(robot: Robot) -> mujoco.MjModel:
+    """The compiled A1 (see :func:`build_spec`); SimError (one line) if it does not compile."""
+    spec = build_spec(robot)
+    try:
+        return spec.compile()
+    except Exception as exc:
+        raise SimError(
+            f"{robot.source}: MuJoCo cannot compile the model: {_one_line(exc)}"
+        ) from None
+
+
+class MujocoBackend:
+    """Simulated A1 in MuJoCo. `reset()` spawns it, `step(cmd)` advances one control period."""
+
+    name = "mujoco"
+    engine = "mujoco"
+    simulated = True
+    has_pose_stream = False
+    state_age = 0.0  # s: the simulator's state is always the current one
+    # the model has the rotor armature, so the robot's own controller block applies
+    controller_overrides: dict[str, float] = {}
+
+    def __init__(self, robot: Robot, *, gui: bool = False, realtime: bool = False, seed: int = 0):
+        self.robot = robot
+        self.gui = gui
+        self.realtime = realtime or gui
+        self.seed = seed
+        sim = robot.sim
+        self.dt = 1.0 / sim.physics_rate
+        self.substeps = round(sim.physics_rate / robot.controller.rate)
+        if gui and not os.environ.get("DISPLAY"):
+            raise SimError("--gui needs a display (DISPLAY is not set); run headless instead")
+        self.m = m = build_model(robot)
+        self.d = mujoco.MjData(m)
+        ids = []
+        for leg in LEG_NAMES:
+            for jn in JOINT_NAMES:
+                j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"{leg}_{_URDF_JOINT[jn]}")
+                ids.append(j)
+        self._qadr = [int(m.jnt_qposadr[j]) for j in ids]
+        self._vadr = [int(m.jnt_dofadr[j]) for j in ids]
+        # the URDF lists the legs in Unitree's order, so the joints are one slice of qpos
+        if self._qadr != list(range(7, 19)) or self._vadr != list(range(6, 18)):
+            raise SimError(f"{robot.urdf}: joints not in Unitree's order in the model")
+        self._feet = {
+            mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{leg}_foot"): i
+            for i, leg in enumerate(LEG_NAMES)
+        }
+        self._floor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "floor")
+        self._bias = m.actuator_biasprm
+        self._viewer = None
+        if gui:
+            try:
+                viewer = importlib.import_module("mujoco.viewer")  # needs glfw: only for --gui
+                self._viewer = viewer.launch_passive(m, self.d)
+            except Exception as exc:  # no glfw, no GL context: one line for the user
+                raise SimError(f"MuJoCo's viewer cannot open: {_one_line(exc)}") from None
+        self.t = 0.0
+        self._k = 0
+        self._wall0 = None
+
+    def reset(self, start: tuple[float, float, float] | None = None) -> RobotState:
+        """Spawn the robot lying down (legs folded), joints jittered by the seed.
+
+        ``start`` is the trunk origin's (x, y, yaw) on the ground (default: the origin). The
+        jitter is drawn exactly as the PyBullet backend draws it: one seed, one spawn pose.
+        """
+        m, d, sim = self.m, self.d, self.robot.sim
+        mujoco.mj_resetData(m, d)
+        rng = random.Random(self.seed)
+        for i in range(12):
+            q = sim.start_q[i % 3] + rng.uniform(-sim.start_noise, sim.start_noise)
+            lo, hi = self.robot.q_min[i], self.robot.q_max[i]
+            d.qpos[7 + i] = min(max(q, lo), hi)
+        x, y, yaw = start if start is not None else (0.0, 0.0, 0.0)
+        d.qpos[0:7] = (x, y, sim.start_height, cos(0.5 * yaw), 0.0, 0.0, sin(0.5 * yaw))
+        self._bias[:, 1:3] = 0.0
+        d.ctrl[:] = 0.0
+        mujoco.mj_forward(m, d)
+        self.t = 0.0
+        self._k = 0
+        self._tau = [0.0] * 12
+        self._wall0 = time.perf_counter()
+        if self._viewer is not None:
+            self._viewer.sync()
+        return self.state()
+
+    def step(self, cmd: JointCommand) -> RobotState:
+        """Hold `cmd` for one control period; MuJoCo closes the motor PD at every physics step."""
+        kp, kd = cmd.kp, cmd.kd
+        bias = self._bias
+        bias[:, 1] = kp
+        bias[:, 1] *= -1.0
+        bias[:, 2] = kd
+        bias[:, 2] *= -1.0
+        self.d.ctrl[:] = [
+            f + p_ * q_ + d_ * dq_
+            for f, p_, q_, d_, dq_ in zip(cmd.tau, kp, cmd.q, kd, cmd.dq, strict=True)
+        ]
+        mujoco.mj_step(self.m, self.d, self.substeps)
+        self._tau = self.d.actuator_force.tolist()  # the last physics step's motor torques
+        self._k += self.substeps
+        self.t = self._k * self.dt  # a count, not a sum: exactly the controller's k * dt
+        if self._viewer is not None and self._viewer.is_running():
+            self._viewer.sync()
+        if self.realtime:
+            ahead = self.t - (time.perf_counter() - self._wall0)
+            if ahead > 0:
+                time.sleep(ahead)
+        return self.state()
+
+    def state(self) -> RobotState:
+        d = self.d
+        qpos = d.qpos.tolist()
+        qvel = d.qvel.tolist()
+        w, x, y, z = qpos[3:7]
+        n = 1.0 / sqrt(w * w + x * x + y * y + z * z)
+        w, x, y, z = w * n, x * n, y * n, z * n
+        gx, gy, gz = qvel[3:6]  # a free joint's angular velocity is in the body frame
+        # world = R(quat) · body
+        ow = (
+            (1 - 2 * (y * y + z * z)) * gx + 2 * (x * y - w * z) * gy + 2 * (x * z + w * y) * gz,
+            2 * (x * y + w * z) * gx + (1 - 2 * (x * x + z * z)) * gy + 2 * (y * z - w * x) * gz,
+            2 * (x * z - w * y) * gx + 2 * (y * z + w * x) * gy + (1 - 2 * (x * x + y * y)) * gz,
+        )
+        contact = [False] * 4
+        ncon = d.ncon
+        if ncon:
+            feet, floor = self._feet, self._floor
+            for g1, g2 in d.contact.geom[:ncon].tolist():
+                leg = feet.get(g2 if g1 == floor else (g1 if g2 == floor else -1))
+                if leg is not None:
+                    contact[leg] = True
+        return RobotState(
+            t=self.t,
+            q=qpos[7:19],
+            dq=qvel[6:18],
+            tau=self._tau,  # a fresh list every step, never changed afterwards
+            quat=(w, x, y, z),
+            gyro=(gx, gy, gz),
+            pos=(qpos[0], qpos[1], qpos[2]),  # the free joint's frame is the trunk origin
+            vel=(qvel[0], qvel[1], qvel[2]),  # ... and its linear velocity, world frame
+            contact=tuple(contact),
+            omega_world=ow,
+        )
+
+    def warnings(self) -> list[str]:
+        return []
+
+    def stats(self) -> dict:
+        return {"physics_steps": self._k}
+
+    def model_info(self) -> dict:
+        """The compiled model's parameters, for the log's config."""
+        m = self.m
+        return {
+            "engine": "mujoco",
+            "mujoco_version": mujoco.__version__,
+            "bodies": int(m.nbody),
+            "mass": float(sum(m.body_mass)),
+            "timestep": float(m.opt.timestep),
+            "integrator": "euler",
+            "cone": "pyramidal",
+            "iterations": int(m.opt.iterations),
+        }
+
+    def close(self) -> None:
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
