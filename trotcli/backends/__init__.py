@@ -1,1 +1,56 @@
-"""Backends: where joint commands go and robot state comes from (simulator or robot)."""
+"""Backends: where joint commands go and robot state comes from (simulator or robot).
+
+What a backend must offer is :class:`trotcli.backends.base.Backend`. The simulators are chosen
+by engine name; each is imported only when asked for (PyBullet and MuJoCo are heavy imports).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+
+from trotcli.robot import Robot
+
+# engine name -> (module, class); the first is the default (the design card names PyBullet)
+_ENGINES = {
+    "pybullet": ("trotcli.backends.pybullet_sim", "PyBulletBackend"),
+    "mujoco": ("trotcli.backends.mujoco_sim", "MujocoBackend"),
+}
+SIM_ENGINES = tuple(_ENGINES)
+
+
+class UnknownEngine(ValueError):
+    """Not one of :data:`SIM_ENGINES` (one line, for the user)."""
+
+
+def engine_class(engine: str) -> type:
+    """The backend class of a simulator engine (its module imported now)."""
+    if engine not in _ENGINES:
+        raise UnknownEngine(
+            f"unknown simulator engine '{engine}' (choose from {', '.join(SIM_ENGINES)})"
+        )
+    module, cls = _ENGINES[engine]
+    return getattr(importlib.import_module(module), cls)
+
+
+def engine_overrides(engine: str) -> dict[str, float]:
+    """The controller values an engine needs instead of the robot file's (its model's own
+    deficiency, e.g. PyBullet's missing rotor armature); empty for a faithful model."""
+    return dict(engine_class(engine).controller_overrides)
+
+
+def engine_robot(robot: Robot, engine: str) -> Robot:
+    """``robot`` with the engine's controller overrides applied: call it on the robot file's
+    robot, before a mission's own ``controller:`` overrides (which win)."""
+    over = engine_overrides(engine)
+    if not over:
+        return robot
+    return dataclasses.replace(robot, controller=dataclasses.replace(robot.controller, **over))
+
+
+def make_sim(
+    engine: str, robot: Robot, *, gui: bool = False, realtime: bool = False, seed: int = 0
+):
+    """A simulator backend of ``engine`` for ``robot``. Raises UnknownEngine, or the engine's
+    SimError (one line) if it cannot start."""
+    return engine_class(engine)(robot, gui=gui, realtime=realtime, seed=seed)
