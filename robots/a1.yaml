@@ -61,7 +61,8 @@ command_limits:                  # the controller saturates U = (vx, vy, omega) 
   vx: 1.0                        # m/s
   vy: 0.3                        # m/s
   omega: 1.0                     # rad/s
-  accel: 0.5                     # m/s^2, for path planning (a step 0 -> 1 m/s falls; 0.5 m/s^2 ramps don't)
+  accel: 0.5                     # m/s^2, |d(vx, vy)/dt|: paths are planned within it and a script's U is ramped to it (a step 0 -> 1 m/s trips the power limit; 0.5 m/s^2 ramps don't)
+  alpha: 2.0                     # rad/s^2, |d(omega)/dt| a script's U is ramped to: the feet stand 0.226 m from the trunk's centre, so 2.2 rad/s^2 asks them for the tangential 0.5 m/s^2 of accel; the shipped turns ramp at 1.0-1.1
 
 fall:                            # a run fails (exit 1) once trotting if either is crossed
   min_height: 0.15               # m, trunk origin above the ground

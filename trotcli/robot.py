@@ -75,7 +75,9 @@ class CommandLimits:
     vx: float  # m/s
     vy: float  # m/s
     omega: float  # rad/s
-    accel: float  # m/s^2, horizontal acceleration of the body a path may ask for
+    accel: float  # m/s^2, horizontal acceleration of the body a path or a script may ask for
+    # rad/s^2, yaw acceleration a script may ask for (a default for logs written before it)
+    alpha: float = 2.0
 
 
 @dataclass(frozen=True)
@@ -266,6 +268,7 @@ def load_robot(path: str | Path) -> Robot:
         vy=cl.number("vy", positive=True, unit="m/s"),
         omega=cl.number("omega", positive=True, unit="rad/s"),
         accel=cl.number("accel", positive=True, unit="m/s^2"),
+        alpha=cl.number("alpha", positive=True, unit="rad/s^2"),
     )
     cl.done()
     fall = top.section("fall")
