@@ -68,7 +68,7 @@ class PyBulletBackend:
     # PyBullet's A1 has no rotor armature (the URDF cannot carry it): an explicit damping
     # torque held for one 1 ms step chatters the calf once Kd·Δt/I_calf ≳ 1, which the
     # authors' Kd = 10 crosses (I_calf about the knee 0.0049 kg·m² here: 10·0.001/0.0049 ≈ 2)
-    controller_overrides: dict[str, float] = {"kd": 5.0}
+    controller_overrides: dict[str, float] = {"kd": 5.0, "friction_ff": 0.0}
 
     def __init__(self, robot: Robot, *, gui: bool = False, realtime: bool = False, seed: int = 0):
         self.robot = robot
