@@ -1,14 +1,22 @@
-"""Read a trot log back into numpy arrays, whole or cut short by a crash.
+"""Read a trot log back into numpy arrays: whole, cut short by a crash, or damaged.
 
-Ticks and steps have a fixed wire layout (:mod:`trotcli.log.wire`), so each is decoded for the
-whole file at once with a numpy structured dtype; a message in any other encoding of the same
-schema falls back to the protobuf library. A 90 s log (45k ticks) reads in about 0.2 s.
+Ticks and steps have a fixed wire layout (:mod:`trotcli.log.wire`), so they are decoded a few
+thousand at a time with a numpy structured dtype, straight into the columns asked for (a
+message in any other encoding of the same schema falls back to the protobuf library). Nothing
+else of the file is held: a 10-minute log is read in well under 300 MB. A 90 s log (45k ticks)
+reads in about 0.2 s.
+
+A damaged file is read as far as it can be: :class:`~trotcli.log.scan.Scanner` skips what is
+unusable (a chunk failing its CRC, an unreadable record) and rebuilds lost schema and channel
+records; a message, the config or the path that does not decode is left out. Every such loss
+is one line in ``LogData.problems``.
 """
 
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from collections.abc import Iterable
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -17,14 +25,15 @@ from mcap.records import Attachment, Channel, Metadata, Schema
 
 from trotcli.log import schemas
 from trotcli.log.errors import LogError
-from trotcli.log.scan import RawMessage, Scanner
+from trotcli.log.scan import Damage, RawMessage, Scanner
 from trotcli.log.wire import FixedLayout
 
 
 @dataclass
 class Ticks:
     """One row per control tick. Floats are float64 holding the logged float32 values,
-    except ``t`` (logged as float64). Joint arrays are (n, 12), legs FR FL RR RL."""
+    except ``t`` (logged as float64). Joint arrays are (n, 12), legs FR FL RR RL. A field
+    not asked for (``read_log(fields=...)``) is None."""
 
     t: np.ndarray  # (n,) s, robot time
     q: np.ndarray  # rad
@@ -72,6 +81,11 @@ class Event:
     kind: str
 
 
+RECOVERY_NAME = "trot.recovery"  # the metadata record trot recover adds to what it writes
+TICK_FIELDS = tuple(f.name for f in schemas.TICK.fields)
+_BATCH = 4096  # messages decoded at once: large enough for numpy, small enough to hold
+
+
 @dataclass
 class LogData:
     path: Path
@@ -85,175 +99,355 @@ class LogData:
     reference_path: np.ndarray  # (n, 3) m, world; empty if none was logged
     start_ns: int  # wall-clock time of robot time 0, ns since the Unix epoch
     truncated: bool  # the file ends without its footer (the run was killed)
+    #: The record ends before the run did: the file is truncated, or it was recovered by
+    #: ``trot recover`` from one that was.
+    cut_short: bool = False
+    cut_at: float | None = None  # s, robot time of the last message, when cut short
+    #: One line per damaged part of the file, and what the reader did about it (skipped,
+    #: rebuilt); empty for an intact file. A missing tail is ``truncated``, not a problem.
+    problems: list[str] = field(default_factory=list)
+    recovery: dict[str, str] = field(default_factory=dict)  # what trot recover recorded
+
+    @property
+    def corrupt(self) -> bool:
+        """Whether the file was damaged (see ``problems``): any result from it is partial."""
+        return bool(self.problems)
 
 
-def read_log(path: str | Path) -> LogData:
-    """Read a trot log (complete, or cut short by a crash).
+class _Columns:
+    """Rows of one fixed layout, decoded a batch at a time into per-field parts."""
 
-    Raises :class:`LogError` (one line, naming the file) for a file that is not MCAP or not
-    a trot log.
-    """
-    path = Path(path)
-    scanner = Scanner(path)
-    schema_by_id: dict[int, Schema] = {}
-    topic_of: dict[int, str] = {}
-    schema_of: dict[int, Schema | None] = {}
-    by_channel: dict[int, list[RawMessage]] = {}
-    metadata: dict[str, str] | None = None
-    attachments: dict[str, bytes] = {}
-    for rec in scanner:
-        if isinstance(rec, RawMessage):
-            lst = by_channel.get(rec.channel_id)
-            if lst is None:
-                lst = by_channel[rec.channel_id] = []
-            lst.append(rec)
-        elif isinstance(rec, Channel):
-            topic_of[rec.id] = rec.topic
-            schema_of[rec.id] = schema_by_id.get(rec.schema_id)
-        elif isinstance(rec, Schema):
-            schema_by_id[rec.id] = rec
-        elif isinstance(rec, Metadata):
-            if rec.name == schemas.METADATA_NAME and metadata is None:
-                metadata = dict(rec.metadata)
-        elif isinstance(rec, Attachment):
-            attachments[rec.name] = rec.data
-    if metadata is None:
-        raise LogError(f"{path}: not a trot log (MCAP without a '{schemas.METADATA_NAME}' record)")
-    version = metadata.get("format_version")
-    if version != schemas.FORMAT_VERSION:
-        raise LogError(
-            f"{path}: trot log format {version!r}, this trot reads {schemas.FORMAT_VERSION!r}"
-        )
-    start_ns = int(metadata["start_time_ns"])
+    def __init__(self, path: Path, layout: FixedLayout, names: Iterable[str]) -> None:
+        self.path = path
+        self.layout = layout
+        self.names = tuple(names)
+        self.pending: list[bytes] = []
+        self.parts: dict[str, list[np.ndarray]] = {n: [] for n in self.names}
+        self.schema: Schema | None = None
+        self._cls: type | None = None
+        self.bad = 0  # messages that did not decode
+        self.bad_why = ""
+        self.first_log_time: int | None = None
 
-    def channel_of(topic: str) -> int | None:
-        return next((c for c, t in topic_of.items() if t == topic), None)
+    def add(self, m: RawMessage) -> None:
+        if self.first_log_time is None:
+            self.first_log_time = m.log_time
+        self.pending.append(m.data)
+        if len(self.pending) >= _BATCH:
+            self.flush()
 
-    def messages(topic: str) -> list[RawMessage]:
-        ch = channel_of(topic)
-        return by_channel.get(ch, []) if ch is not None else []
+    def flush(self) -> None:
+        msgs, self.pending = self.pending, []
+        if not msgs:
+            return
+        layout = self.layout
+        n = len(msgs)
+        if all(len(d) == layout.size for d in msgs):
+            raw = np.frombuffer(b"".join(msgs), dtype=np.uint8).reshape(n, layout.size)
+            ok = layout.matches(raw)
+            rows = raw.view(layout.dtype).reshape(n)
+            if ok.all():
+                self._take(rows, None)
+                return
+        rows = np.zeros(n, dtype=layout.dtype)
+        keep = np.ones(n, dtype=bool)
+        for i, d in enumerate(msgs):
+            if len(d) == layout.size:
+                one = np.frombuffer(d, dtype=np.uint8).reshape(1, -1)
+                if layout.matches(one)[0]:
+                    rows[i] = one.view(layout.dtype)[0]
+                    continue
+            why = self._slow(d, rows, i)
+            if why:
+                keep[i] = False
+                self.bad += 1
+                self.bad_why = self.bad_why or why
+        self._take(rows, None if keep.all() else keep)
 
-    def schema(topic: str) -> Schema | None:
-        ch = channel_of(topic)
-        return schema_of.get(ch) if ch is not None else None
+    def _take(self, rows: np.ndarray, keep: np.ndarray | None) -> None:
+        for name in self.names:
+            col = rows[name]
+            self.parts[name].append(col.copy() if keep is None else col[keep])
 
-    tick_rows = _decode(
-        path, schemas.TICK, messages(schemas.TOPIC_TICK), schema(schemas.TOPIC_TICK)
-    )
-    step_rows = _decode(
-        path, schemas.STEP, messages(schemas.TOPIC_STEP), schema(schemas.TOPIC_STEP)
-    )
-    ticks = Ticks(
-        **{
-            f.name: _column(tick_rows, f.name, bool if f.kind == "bool" else None)
-            for f in schemas.TICK.fields
-        }
-    )
-    steps = Steps(**{f.name: _column(step_rows, f.name) for f in schemas.STEP.fields})
-
-    events = []
-    log_schema = schema(schemas.TOPIC_EVENTS)
-    if log_schema is not None:
-        log_cls = _message_class(path, log_schema)
-        for m in messages(schemas.TOPIC_EVENTS):
-            msg = log_cls.FromString(m.data)
-            events.append(
-                Event(
-                    t=(m.log_time - start_ns) / 1e9,
-                    level=schemas.LEVEL_NAMES.get(msg.level, "info"),
-                    text=msg.message,
-                    kind=msg.name,
-                )
-            )
-
-    mission_name, mission_text = "", ""
-    for name, data in attachments.items():
-        if name.startswith(schemas.MISSION_PREFIX):
-            mission_name = name[len(schemas.MISSION_PREFIX) :]
-            mission_text = data.decode()
-    config_raw = attachments.get(schemas.CONFIG_NAME)
-    config = json.loads(config_raw) if config_raw is not None else {}
-
-    return LogData(
-        path=path,
-        ticks=ticks,
-        steps=steps,
-        events=events,
-        metadata=metadata,
-        mission_name=mission_name,
-        mission_text=mission_text,
-        config=config,
-        reference_path=_reference_path(
-            path, messages(schemas.TOPIC_PATH), schema(schemas.TOPIC_PATH)
-        ),
-        start_ns=start_ns,
-        truncated=scanner.truncated,
-    )
-
-
-def _column(rows: np.ndarray, name: str, dtype: type | None = None) -> np.ndarray:
-    col = rows[name]
-    if dtype is bool:
-        return col.astype(bool)
-    if col.dtype.kind == "f":
-        return col.astype(np.float64)
-    return np.ascontiguousarray(col)
-
-
-def _decode(
-    path: Path, layout: FixedLayout, msgs: list[RawMessage], schema: Schema | None
-) -> np.ndarray:
-    """Rows of ``layout.dtype``: in one numpy call for our own fixed-layout bytes, through the
-    protobuf library for any message that is not (another writer's, canonical encoding)."""
-    if not msgs:
-        return np.zeros(0, dtype=layout.dtype)
-    if all(len(m.data) == layout.size for m in msgs):
-        buf = np.frombuffer(b"".join(m.data for m in msgs), dtype=np.uint8)
-        raw = buf.reshape(len(msgs), layout.size)
-        ok = layout.matches(raw)
-        if ok.all():
-            return raw.view(layout.dtype).reshape(len(msgs))
-    if schema is None:
-        raise LogError(f"{path}: {layout.full_name} messages without a schema")
-    cls = _message_class(path, schema)
-    rows = np.zeros(len(msgs), dtype=layout.dtype)
-    for i, m in enumerate(msgs):
-        if len(m.data) == layout.size:
-            one = np.frombuffer(m.data, dtype=np.uint8).reshape(1, -1)
-            if layout.matches(one)[0]:
-                rows[i] = one.view(layout.dtype)[0]
-                continue
-        msg = cls.FromString(m.data)
-        for f in layout.fields:
+    def _slow(self, data: bytes, rows: np.ndarray, i: int) -> str:
+        """Decode one message through protobuf into ``rows[i]``; why not, if it fails."""
+        if self.schema is None:
+            return "no schema to decode it with"
+        try:
+            if self._cls is None:
+                self._cls = _message_class(self.path, self.schema)
+            msg = self._cls.FromString(data)
+        except LogError as e:
+            return str(e).split(": ", 1)[-1]
+        except Exception as e:  # noqa: BLE001 - protobuf raises DecodeError, RuntimeError...
+            return f"{type(e).__name__}: {str(e)[:80]}"
+        for f in self.layout.fields:
             value = getattr(msg, f.name)
             if f.count is None:
                 rows[f.name][i] = value
             elif len(value) == f.count:
                 rows[f.name][i] = list(value)
             else:
-                raise LogError(
-                    f"{path}: {layout.full_name}.{f.name} has {len(value)} values, not {f.count}"
-                )
-    return rows
+                return f"{f.name} has {len(value)} values, not {f.count}"
+        return ""
+
+    def column(self, name: str, as_bool: bool = False) -> np.ndarray:
+        """One field for the whole file (float fields as float64), its parts released."""
+        parts = self.parts.pop(name)
+        dt, shape = self.layout.dtype.fields[name][0], self.layout.dtype.fields[name][0].shape
+        base = dt.base
+        if as_bool:
+            kind = np.dtype(bool)
+        elif base.kind == "f":
+            kind = np.dtype(np.float64)
+        else:
+            kind = base
+        n = sum(len(p) for p in parts)
+        out = np.empty((n, *shape), dtype=kind)
+        at = 0
+        while parts:
+            p = parts.pop(0)
+            out[at : at + len(p)] = p
+            at += len(p)
+        return out
+
+
+def read_log(path: str | Path, *, fields: Iterable[str] | None = None) -> LogData:
+    """Read a trot log (complete, cut short by a crash, or damaged).
+
+    ``fields``: the tick fields to decode (default: all); the others are None in
+    ``LogData.ticks``. Raises :class:`LogError` (one line, naming the file) for a file that is
+    not MCAP or not a trot log. Damage is not an error: it is listed in ``problems``.
+    """
+    path = Path(path)
+    names = TICK_FIELDS if fields is None else tuple(fields)
+    unknown = [n for n in names if n not in TICK_FIELDS]
+    if unknown:
+        raise ValueError(f"no tick field {unknown[0]!r}")
+    if "t" not in names:
+        names = ("t", *names)
+    scanner = Scanner(path)
+    ticks = _Columns(path, schemas.TICK, names)
+    steps = _Columns(path, schemas.STEP, [f.name for f in schemas.STEP.fields])
+    by_topic = {schemas.TOPIC_TICK: ticks, schemas.TOPIC_STEP: steps}
+    sink: dict[int, _Columns | list[RawMessage]] = {}
+    event_msgs: list[RawMessage] = []
+    path_msgs: list[RawMessage] = []
+    schema_by_id: dict[int, Schema] = {}
+    topic_schema: dict[str, Schema | None] = {}
+    metadata: dict[str, str] | None = None
+    recovery: dict[str, str] = {}
+    attachments: dict[str, bytes] = {}
+    problems: list[str] = []
+    last_log_time = 0
+    for rec in scanner:
+        if isinstance(rec, RawMessage):
+            s = sink.get(rec.channel_id)
+            if s is not None:
+                if isinstance(s, _Columns):
+                    s.add(rec)
+                else:
+                    s.append(rec)
+            last_log_time = max(last_log_time, rec.log_time)
+        elif isinstance(rec, Channel):
+            schema = schema_by_id.get(rec.schema_id)
+            topic_schema.setdefault(rec.topic, schema)
+            if rec.topic in by_topic:
+                by_topic[rec.topic].schema = by_topic[rec.topic].schema or schema
+                sink[rec.id] = by_topic[rec.topic]
+            elif rec.topic == schemas.TOPIC_EVENTS:
+                sink[rec.id] = event_msgs
+            elif rec.topic == schemas.TOPIC_PATH:
+                sink[rec.id] = path_msgs
+        elif isinstance(rec, Schema):
+            schema_by_id[rec.id] = rec
+        elif isinstance(rec, Metadata):
+            if rec.name == schemas.METADATA_NAME and metadata is None:
+                metadata = dict(rec.metadata)
+            elif rec.name == RECOVERY_NAME:
+                recovery = dict(rec.metadata)
+        elif isinstance(rec, Attachment):
+            attachments[rec.name] = rec.data
+    ticks.flush()
+    steps.flush()
+
+    damaged_metadata = any(d.what == "METADATA record" for d in scanner.damage)
+    if metadata is None:
+        if not (damaged_metadata and scanner.is_trot):
+            raise LogError(
+                f"{path}: not a trot log (MCAP without a '{schemas.METADATA_NAME}' record)"
+            )
+        problems.append(f"the '{schemas.METADATA_NAME}' metadata record is lost: run facts "
+                        "(seed, backend, start time) unknown")  # fmt: skip
+        metadata = {"format_version": schemas.FORMAT_VERSION}
+    version = metadata.get("format_version")
+    if version != schemas.FORMAT_VERSION:
+        raise LogError(
+            f"{path}: trot log format {_short(version)}, this trot reads {schemas.FORMAT_VERSION!r}"
+        )
+
+    tick_cols = {n: ticks.column(n, as_bool=(n == "contact")) for n in names}
+    step_cols = {f.name: steps.column(f.name) for f in schemas.STEP.fields}
+    start_ns = _start_ns(metadata, ticks.first_log_time, tick_cols["t"], problems)
+
+    def when(ns: int) -> str:
+        return f"{(ns - start_ns) / 1e9:.3f}"
+
+    # scanner damage first, in file order, then what did not decode
+    problems[:0] = [_problem_line(d, when) for d in scanner.damage]
+    for cols, topic in ((ticks, schemas.TOPIC_TICK), (steps, schemas.TOPIC_STEP)):
+        if cols.bad:
+            problems.append(f"{cols.bad} {topic} messages do not decode ({cols.bad_why}); "
+                            "skipped")  # fmt: skip
+
+    events = _events(path, event_msgs, topic_schema.get(schemas.TOPIC_EVENTS), start_ns,
+                     problems)  # fmt: skip
+    mission_name, mission_text = "", ""
+    for name, data in attachments.items():
+        if name.startswith(schemas.MISSION_PREFIX):
+            mission_name = name[len(schemas.MISSION_PREFIX) :]
+            try:
+                mission_text = data.decode()
+            except UnicodeDecodeError as e:
+                problems.append(f"attachment {name}: not UTF-8 (byte {e.start}); left out")
+    config: dict = {}
+    config_raw = attachments.get(schemas.CONFIG_NAME)
+    if config_raw is not None:
+        try:
+            config = json.loads(config_raw)
+            if not isinstance(config, dict):
+                raise ValueError("not a JSON object")
+        except (ValueError, UnicodeDecodeError) as e:
+            config = {}
+            problems.append(f"attachment {schemas.CONFIG_NAME}: {str(e)[:100]}; left out")
+    elif any(d.what.startswith("attachment") for d in scanner.damage):
+        pass  # already reported
+    reference_path = _reference_path(
+        path, path_msgs, topic_schema.get(schemas.TOPIC_PATH), problems
+    )
+
+    cut_short = scanner.truncated or recovery.get("cut_short") == "true"
+    cut_at: float | None = None
+    if scanner.truncated and last_log_time:
+        cut_at = (last_log_time - start_ns) / 1e9
+    elif cut_short:
+        try:
+            cut_at = float(recovery.get("cut_at", ""))
+        except ValueError:
+            cut_at = None
+
+    return LogData(
+        path=path,
+        ticks=Ticks(**{n: tick_cols.get(n) for n in TICK_FIELDS}),
+        steps=Steps(**step_cols),
+        events=events,
+        metadata=metadata,
+        mission_name=mission_name,
+        mission_text=mission_text,
+        config=config,
+        reference_path=reference_path,
+        start_ns=start_ns,
+        truncated=scanner.truncated,
+        cut_short=cut_short,
+        cut_at=cut_at,
+        problems=problems,
+        recovery=recovery,
+    )
+
+
+def _short(value: object) -> str:
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+def _problem_line(d: Damage, when) -> str:
+    line = d.line()
+    if d.start_ns and d.end_ns and d.messages != 0:
+        line += f" (t {when(d.start_ns)} to {when(d.end_ns)} s)"
+    return line
+
+
+def _start_ns(metadata: dict, first_log_time: int | None, t: np.ndarray, problems: list) -> int:
+    """The run's wall-clock start: from the metadata, else from the first tick, whose log
+    time is the start plus its robot time."""
+    try:
+        return int(metadata["start_time_ns"])
+    except (KeyError, ValueError):
+        pass
+    if first_log_time is not None and len(t):
+        problems.append("start_time_ns unreadable in the metadata: taken from the first tick")
+        return first_log_time - round(float(t[0]) * 1e9)
+    problems.append("start_time_ns unreadable in the metadata and no tick: times are log times")
+    return 0
+
+
+def _events(path: Path, msgs: list[RawMessage], schema: Schema | None, start_ns: int,
+            problems: list[str]) -> list[Event]:  # fmt: skip
+    events: list[Event] = []
+    if not msgs:
+        return events
+    if schema is None:
+        problems.append(f"{len(msgs)} {schemas.TOPIC_EVENTS} messages without a schema; skipped")
+        return events
+    try:
+        log_cls = _message_class(path, schema)
+    except LogError as e:
+        problems.append(f"{len(msgs)} {schemas.TOPIC_EVENTS} messages: {e}; skipped")
+        return events
+    bad = 0
+    for m in msgs:
+        try:
+            msg = log_cls.FromString(m.data)
+        except Exception:  # noqa: BLE001 - DecodeError, or invalid UTF-8 in a string field
+            bad += 1
+            continue
+        events.append(
+            Event(
+                t=(m.log_time - start_ns) / 1e9,
+                level=schemas.LEVEL_NAMES.get(msg.level, "info"),
+                text=msg.message,
+                kind=msg.name,
+            )
+        )
+    if bad:
+        problems.append(f"{bad} {schemas.TOPIC_EVENTS} messages do not decode; skipped")
+    return events
 
 
 def _message_class(path: Path, schema: Schema) -> type:
     """A protobuf message class built from the FileDescriptorSet stored in the log."""
     if schema.encoding != "protobuf":
         raise LogError(f"{path}: schema {schema.name} is {schema.encoding!r}, not protobuf")
-    fds = descriptor_pb2.FileDescriptorSet.FromString(schema.data)
-    pool = descriptor_pool.DescriptorPool()
-    for fd in fds.file:
-        pool.Add(fd)
-    return message_factory.GetMessageClass(pool.FindMessageTypeByName(schema.name))
+    try:
+        fds = descriptor_pb2.FileDescriptorSet.FromString(schema.data)
+        pool = descriptor_pool.DescriptorPool()
+        for fd in fds.file:
+            pool.Add(fd)
+        return message_factory.GetMessageClass(pool.FindMessageTypeByName(schema.name))
+    except Exception as e:  # noqa: BLE001 - protobuf's errors vary by implementation
+        raise LogError(f"{path}: schema {schema.name} unusable: {type(e).__name__}") from None
 
 
-def _reference_path(path: Path, msgs: list[RawMessage], schema: Schema | None) -> np.ndarray:
+def _reference_path(
+    path: Path, msgs: list[RawMessage], schema: Schema | None, problems: list[str]
+) -> np.ndarray:
     if not msgs or schema is None:
         return np.zeros((0, 3))
-    cloud = _message_class(path, schema).FromString(msgs[-1].data)
-    offsets = {f.name: f.offset for f in cloud.fields}
-    stride = cloud.point_stride
-    raw = np.frombuffer(cloud.data, dtype=np.uint8).reshape(-1, stride)
-    cols = [raw[:, offsets[c] : offsets[c] + 4].copy().view("<f4")[:, 0] for c in "xyz"]
-    return np.stack(cols, axis=1).astype(np.float64)
+    try:
+        cloud = _message_class(path, schema).FromString(msgs[-1].data)
+        offsets = {f.name: f.offset for f in cloud.fields}
+        stride = cloud.point_stride
+        if stride < 12 or len(cloud.data) % stride:
+            raise ValueError(f"point stride {stride} for {len(cloud.data)} bytes")
+        raw = np.frombuffer(cloud.data, dtype=np.uint8).reshape(-1, stride)
+        cols = []
+        for c in "xyz":
+            o = offsets[c]
+            if not 0 <= o <= stride - 4:
+                raise ValueError(f"field {c} at byte {o} of a {stride}-byte point")
+            cols.append(raw[:, o : o + 4].copy().view("<f4")[:, 0])
+        return np.stack(cols, axis=1).astype(np.float64)
+    except Exception as e:  # noqa: BLE001 - a damaged cloud is left out, whatever broke
+        problems.append(f"{schemas.TOPIC_PATH}: does not decode ({type(e).__name__}: "
+                        f"{str(e)[:80]}); left out")  # fmt: skip
+        return np.zeros((0, 3))

@@ -1,4 +1,4 @@
-"""Walk an MCAP file's records front to back, surviving a missing tail.
+"""Walk an MCAP file's records front to back, surviving a missing tail and damage inside.
 
 A writer killed mid-run (SIGKILL, power loss) leaves whole records but no summary or footer,
 and possibly half a record at the end. Seeking readers need the footer, so this reads
@@ -8,22 +8,34 @@ parses every index record into objects (about half the time of reading a trot lo
 ``breakup_chunk`` builds an object per message; here index and summary records are skipped
 unread and messages inside chunks are cut out of the decompressed chunk with one ``struct``
 call each. Every record trot uses is still parsed by mcap's own record classes.
+
+Damage (a flipped bit, a garbage length) is not the end of the file: every length is checked
+against what holds it before anything is allocated, every CRC the file carries is checked
+(chunk contents, attachments, the summary, the data section when written), a bad record is
+skipped and the walk resynchronises on the next plausible record. A chunk whose contents fail
+their CRC is skipped whole: its messages cannot be trusted. A schema or channel record that
+is unreadable, or disagrees with the file's summary (or, in a trot log cut short, with trot's
+fixed set), is replaced by the intact copy, so its messages are kept. What was skipped or
+rebuilt is listed in :attr:`Scanner.damage`.
 """
 
 from __future__ import annotations
 
 import struct
+import zlib
 from collections.abc import Iterator
 from io import BytesIO
 from pathlib import Path
 from typing import BinaryIO, NamedTuple
 
+import numpy as np
 import zstandard
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
 from mcap.opcode import Opcode
 from mcap.records import Attachment, Channel, Chunk, Header, Metadata, Schema
 
+from trotcli.log import known
 from trotcli.log.errors import LogError
 
 MAGIC = b"\x89MCAP0\r\n"
@@ -37,10 +49,26 @@ class RawMessage(NamedTuple):
     data: bytes
 
 
+class Damage(NamedTuple):
+    """One damaged part of a file, and what became of it."""
+
+    offset: int  # byte in the file where the damaged record starts
+    what: str  # "chunk", "CHANNEL record", "attachment config.json", ...
+    how: str  # what is wrong with it
+    outcome: str  # what the reader did: what it skipped (and how much) or rebuilt
+    messages: int = -1  # messages lost with it (-1: unknown, 0: none)
+    start_ns: int = 0  # log-time range it held, when the file says (0: unknown)
+    end_ns: int = 0
+
+    def line(self) -> str:
+        return f"{self.what} at byte {self.offset}: {self.how}; {self.outcome}"
+
+
 Record = Header | Schema | Channel | RawMessage | Attachment | Metadata
 
 _RECORD = struct.Struct("<BQ")
 _MESSAGE = struct.Struct("<HIQQ")
+_FOOTER = struct.Struct("<BQQQI")  # opcode, length (20), summary start, offsets start, crc
 # Records that only describe (index, count, summarize) what the data section holds.
 _SKIPPED = {
     Opcode.MESSAGE_INDEX,
@@ -49,7 +77,6 @@ _SKIPPED = {
     Opcode.METADATA_INDEX,
     Opcode.STATISTICS,
     Opcode.SUMMARY_OFFSET,
-    Opcode.DATA_END,
 }
 _PARSED = {
     Opcode.HEADER: Header,
@@ -59,24 +86,53 @@ _PARSED = {
     Opcode.METADATA: Metadata,
     Opcode.CHUNK: Chunk,
 }
+# What may follow the header: a resync only stops at one of these.
+_AFTER_HEADER = {int(o) for o in Opcode} - {Opcode.HEADER}
+_OPCODES = np.array(sorted(_AFTER_HEADER), dtype=np.uint8)
+# No chunk may claim more than this uncompressed: a flipped bit in its size field would
+# otherwise ask for exabytes. trot writes ~0.3 MB chunks; other writers' default is 1 MiB.
+MAX_CHUNK_BYTES = 1 << 31
+_PIECE = 1 << 20  # decompress in pieces, so memory follows the data, not a size field
+_ERRORS = (McapError, struct.error, zstandard.ZstdError, UnicodeDecodeError, ValueError)
 
 
-class _CutShort(Exception):
-    """The file ends inside a record."""
+class _Bad(Exception):
+    """A record that cannot be used: ``how`` says why, ``messages`` how many it held."""
+
+    def __init__(self, how: str, messages: int = -1) -> None:
+        super().__init__(how)
+        self.how = how
+        self.messages = messages
 
 
 class Scanner:
     """Iterate once over a file's header, schemas, channels, messages, attachments and
     metadata, in file order. Schemas and channels repeated in the summary are yielded once.
 
-    After iteration, ``truncated`` tells whether the file ended before its footer, and
-    ``problem`` says how. Raises :class:`LogError` if the file is not MCAP.
+    After iteration, ``truncated`` tells whether the file ended before its footer, ``problem``
+    says how, ``cut_at`` is the byte where its readable data ends, and ``damage`` lists every
+    damaged part met on the way (skipped or rebuilt). Raises :class:`LogError` only if the
+    file cannot be opened or is not MCAP.
     """
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
         self.truncated = False
         self.problem = ""
+        self.cut_at = 0
+        self.damage: list[Damage] = []
+        self.is_trot = False
+        self._summary_schemas: dict[int, Schema] | None = None
+        self._summary_channels: dict[int, Channel] = {}
+        self._summary_checked = False
+
+    @property
+    def corrupt(self) -> bool:
+        """Whether anything other than a missing tail was wrong with the file."""
+        return bool(self.damage)
+
+    def _damage(self, *args, **kwargs) -> None:
+        self.damage.append(Damage(*args, **kwargs))
 
     def __iter__(self) -> Iterator[Record]:
         try:
@@ -87,84 +143,443 @@ class Scanner:
             if f.read(len(MAGIC)) != MAGIC:
                 raise LogError(f"{self.path}: not an MCAP file")
             size = self.path.stat().st_size
-            try:
-                opcode, body = _read_record(f, size)
-            except _CutShort:
-                raise LogError(f"{self.path}: not an MCAP file (cut short in its header)") from None
+            head = f.read(9)
+            if len(head) < 9:
+                raise LogError(f"{self.path}: not an MCAP file (cut short in its header)")
+            opcode, length = _RECORD.unpack(head)
             if opcode != Opcode.HEADER:
                 raise LogError(f"{self.path}: not an MCAP file (no header record)")
-            yield _parse(Header, body)
+            if length > size - 17:
+                raise LogError(f"{self.path}: not an MCAP file (cut short in its header)")
+            try:
+                header = _parse(Header, f.read(length))
+            except _ERRORS as e:
+                self._damage(8, "header record", _why(e), "read as an empty header")
+                header = Header(profile="", library="")
+            self.is_trot = header.library.startswith("trot/")
+            self._read_summary(f, size)
+            f.seek(17 + length)
+            yield header
             yield from self._rest(f, size)
+        except OSError as e:
+            raise LogError(f"{self.path}: cannot read: {e.strerror or e}") from None
         finally:
             f.close()
 
-    def _rest(self, f: BinaryIO, size: int) -> Iterator[Record]:
-        seen_schemas: set[int] = set()
-        seen_channels: set[int] = set()
+    # -- the summary: a second, CRC-checked copy of every schema and channel -----------------
 
-        def new(rec: Schema | Channel) -> bool:
-            seen = seen_schemas if isinstance(rec, Schema) else seen_channels
-            if rec.id in seen:
-                return False
-            seen.add(rec.id)
-            return True
+    def _read_summary(self, f: BinaryIO, size: int) -> None:
+        tail = _FOOTER.size + len(MAGIC)
+        if size < 17 + tail:
+            return
+        f.seek(size - tail)
+        raw = f.read(tail)
+        if raw[-8:] != MAGIC:
+            return
+        opcode, length, start, _, crc = _FOOTER.unpack(raw[: _FOOTER.size])
+        footer_at = size - tail
+        if opcode != Opcode.FOOTER or length != 20 or not 17 <= start < footer_at:
+            return
+        f.seek(start)
+        summary = f.read(footer_at - start)
+        self._summary_checked = True
+        if crc and zlib.crc32(raw[: _FOOTER.size - 4], zlib.crc32(summary)) != crc:
+            self._damage(
+                start, "summary", "CRC mismatch", "not used (the data section is read alone)", 0
+            )
+            return
+        schemas_: dict[int, Schema] = {}
+        off = 0
+        try:
+            while off + 9 <= len(summary):
+                op, n = _RECORD.unpack_from(summary, off)
+                body = summary[off + 9 : off + 9 + n]
+                if op == Opcode.SCHEMA:
+                    s = _parse(Schema, body)
+                    schemas_[s.id] = s
+                elif op == Opcode.CHANNEL:
+                    c = _parse(Channel, body)
+                    self._summary_channels[c.id] = c
+                off += 9 + n
+        except _ERRORS:
+            return  # a CRC-valid summary that does not parse: not ours to trust
+        self._summary_schemas = schemas_
+
+    def _reference(self) -> tuple[dict[int, Schema], dict[int, Channel], str]:
+        """The intact schemas and channels to check records against, and where they are from."""
+        if self._summary_schemas is not None:
+            return self._summary_schemas, self._summary_channels, "the file's summary"
+        if self.is_trot:
+            return known.trot_schemas(), known.trot_channels(), "trot's channel set"
+        return {}, {}, ""
+
+    # -- the data section --------------------------------------------------------------------
+
+    def _rest(self, f: BinaryIO, size: int) -> Iterator[Record]:
+        schemas_out: dict[int, Schema] = {}
+        channels_out: dict[int, Channel] = {}
+        orphans: dict[int, list[int]] = {}  # channel -> [messages skipped, first one's chunk]
+        data_end = False
+
+        def check_schema(s: Schema, at: int) -> Iterator[Schema]:
+            if s.id in schemas_out or data_end:
+                return
+            ref_s, _, source = self._reference()
+            good = ref_s.get(s.id)
+            if good is not None and not known.same_schema(s, good):
+                self._damage(at, f"schema record {s.id}", "differs from " + source,
+                             f"rebuilt from {source}", 0)  # fmt: skip
+                s = good
+            schemas_out[s.id] = s
+            yield s
+
+        def check_channel(c: Channel, at: int) -> Iterator[Schema | Channel]:
+            if c.id in channels_out or data_end:
+                return
+            _, ref_c, source = self._reference()
+            good = ref_c.get(c.id)
+            if good is not None and not known.same_channel(c, good):
+                self._damage(at, f"channel record {c.id}", "differs from " + source,
+                             f"rebuilt from {source}", 0)  # fmt: skip
+                c = good
+            yield from need_schema(c.schema_id, at)
+            channels_out[c.id] = c
+            yield c
+
+        def need_schema(sid: int, at: int) -> Iterator[Schema]:
+            if sid == 0 or sid in schemas_out:
+                return
+            ref_s, _, source = self._reference()
+            good = ref_s.get(sid)
+            if good is not None:
+                self._damage(at, f"schema {sid} ({good.name})", "its record is missing or "
+                             "unreadable", f"rebuilt from {source}", 0)  # fmt: skip
+                schemas_out[sid] = good
+                yield good
+
+        def message(m: RawMessage, at: int) -> Iterator[Record]:
+            if m.channel_id not in channels_out:
+                _, ref_c, source = self._reference()
+                good = ref_c.get(m.channel_id)
+                if good is None:
+                    orphans.setdefault(m.channel_id, [0, at])[0] += 1
+                    return
+                self._damage(at, f"channel {good.id} ({good.topic})", "its record is missing "
+                             "or unreadable", f"rebuilt from {source}", 0)  # fmt: skip
+                yield from need_schema(good.schema_id, at)
+                channels_out[good.id] = good
+                yield good
+            yield m
 
         while True:
-            try:
-                opcode, body = _read_record(f, size)
-            except _CutShort:
-                self.truncated = True
-                self.problem = "the file ends before its footer (cut short)"
-                return
+            pos = f.tell()
+            head = f.read(9)
+            if len(head) < 9:
+                if head or pos < size:
+                    self._cut(pos, f"the file ends inside a record at byte {pos} (cut short)")
+                else:
+                    self._cut(pos, "the file ends before its footer (cut short)")
+                break
+            opcode, length = _RECORD.unpack(head)
+            if not self._fits(opcode, length, pos, size):
+                q = self._resync(f, pos + 1, size)
+                if q is None:
+                    self._cut(pos, f"the file ends inside a record at byte {pos} (cut short)")
+                    break
+                self._damage(pos, _name(opcode), f"a record header that fits nothing "
+                             f"(length {length})", f"{q - pos} bytes skipped")  # fmt: skip
+                f.seek(q)
+                continue
+            body = f.read(length)
+            if len(body) < length:
+                self._cut(pos, f"the file ends inside a record at byte {pos} (cut short)")
+                break
             if opcode == Opcode.FOOTER:
-                return
-            if opcode in _SKIPPED or opcode not in _PARSED:
-                continue  # unknown opcodes are skipped, as the MCAP spec asks
+                self._footer(pos, body)
+                break
+            if opcode == Opcode.DATA_END:
+                data_end = True
+                self._data_end(f, pos, body)
+                continue
+            if opcode in _SKIPPED:
+                continue
+            if opcode not in _PARSED and opcode != Opcode.MESSAGE:
+                if opcode >= 0x80 and not self.is_trot:
+                    continue  # a user opcode, which the MCAP spec says to skip
+                self._skip(f, pos, _name(opcode), "an opcode trot does not write", length, size)
+                continue
+            try:
+                if opcode == Opcode.CHUNK:
+                    records = self._chunk(pos, body)
+                    for r in records:
+                        if isinstance(r, RawMessage):
+                            yield from message(r, pos)
+                        elif isinstance(r, Schema):
+                            yield from check_schema(r, pos)
+                        else:
+                            yield from check_channel(r, pos)
+                elif opcode == Opcode.MESSAGE:
+                    if length < 22:
+                        raise _Bad(f"a {length}-byte message record")
+                    yield from message(RawMessage(*_MESSAGE.unpack_from(body), body[22:]), pos)
+                else:
+                    rec = _parse(_PARSED[opcode], body)
+                    if isinstance(rec, Schema):
+                        yield from check_schema(rec, pos)
+                    elif isinstance(rec, Channel):
+                        yield from check_channel(rec, pos)
+                    elif isinstance(rec, Attachment):
+                        stored = int.from_bytes(body[-4:], "little")
+                        if stored and zlib.crc32(body[:-4]) != stored:
+                            raise _Bad("CRC mismatch")
+                        yield rec
+                    elif isinstance(rec, Metadata):
+                        self.is_trot = self.is_trot or rec.name == "trot"
+                        yield rec
+                    else:  # a second header
+                        raise _Bad("a header record after the start")
+            except _Bad as e:
+                what, n, start, end = _name(opcode), 0, 0, 0
+                if opcode == Opcode.CHUNK:
+                    what, n = "chunk", e.messages
+                    start, end = _chunk_times(body)
+                elif opcode == Opcode.ATTACHMENT:
+                    what = f"attachment {_attachment_name(body)}"
+                elif opcode == Opcode.MESSAGE:
+                    n = 1
+                lost = "skipped" if n <= 0 else f"its {n} messages skipped"
+                self._skip(f, pos, what, e.how, length, size, lost, n, start, end)
+            except _ERRORS as e:
+                self._skip(f, pos, _name(opcode), _why(e), length, size)
+        for cid, (n, at) in sorted(orphans.items()):
+            self._damage(at, f"channel {cid}", "no record declares it", f"its {n} messages "
+                         "skipped", n)  # fmt: skip
+
+    def _cut(self, pos: int, problem: str) -> None:
+        self.truncated = True
+        self.problem = problem
+        self.cut_at = pos
+
+    def _skip(
+        self,
+        f: BinaryIO,
+        pos: int,
+        what: str,
+        how: str,
+        length: int,
+        size: int,
+        lost: str = "skipped",
+        messages: int = 0,
+        start_ns: int = 0,
+        end_ns: int = 0,
+    ) -> None:
+        """Go on after an unusable record: right after it if what follows looks like a
+        record (only its contents were bad), else at the next record found."""
+        end = pos + 9 + length
+        if self._next_ok(f, end, size):
+            self._damage(pos, what, how, lost, messages, start_ns, end_ns)
+            f.seek(end)
+            return
+        q = self._resync(f, pos + 1, size)
+        if q is None:
+            self._damage(pos, what, how, f"{lost}; nothing readable follows it", messages,
+                         start_ns, end_ns)  # fmt: skip
+            self._cut(pos, f"nothing readable follows byte {pos}")
+            f.seek(size)
+            return
+        self._damage(pos, what, how, f"{lost}, {q - pos} bytes in all", messages, start_ns,
+                     end_ns)  # fmt: skip
+        f.seek(q)
+
+    def _fits(self, opcode: int, length: int, pos: int, size: int) -> bool:
+        if pos + 9 + length > size:
+            return False
+        if opcode == Opcode.FOOTER:
+            return length == 20
+        return opcode in _AFTER_HEADER or (opcode >= 0x80 and not self.is_trot)
+
+    def _next_ok(self, f: BinaryIO, at: int, size: int) -> bool:
+        """Whether a plausible record (or the end of the file) starts at byte ``at``."""
+        if at == size:
+            return True
+        if at + 9 > size:
+            return False
+        f.seek(at)
+        head = f.read(9)
+        if head[:8] == MAGIC[:8] and at + 8 == size:
+            return True
+        opcode, length = _RECORD.unpack(head)
+        return self._fits(opcode, length, at, size)
+
+    def _resync(self, f: BinaryIO, start: int, size: int) -> int | None:
+        """The first byte at or after ``start`` where a record that parses begins and is
+        followed by another plausible record; None if there is none."""
+        p = start
+        while p + 9 <= size:
+            f.seek(p)
+            buf = f.read(_PIECE + 8)
+            n = len(buf) - 8
+            if n <= 0:
+                break
+            a = np.frombuffer(buf, dtype=np.uint8)
+            # a header's length fits in 32 bits (its top four bytes are zero) in any real file
+            maybe = np.isin(a[:n], _OPCODES) & (a[5 : n + 5] == 0) & (a[6 : n + 6] == 0)
+            maybe &= (a[7 : n + 7] == 0) & (a[8 : n + 8] == 0)
+            for i in np.flatnonzero(maybe):
+                q = p + int(i)
+                if self._record_ok(f, q, size):
+                    return q
+            p += n
+        return None
+
+    def _record_ok(self, f: BinaryIO, q: int, size: int) -> bool:
+        f.seek(q)
+        opcode, length = _RECORD.unpack(f.read(9))
+        if not self._fits(opcode, length, q, size):
+            return False
+        if opcode in _PARSED:
+            body = f.read(length)
             try:
                 rec = _parse(_PARSED[opcode], body)
-                if isinstance(rec, Chunk):
-                    for r in _chunk_records(rec):
-                        if isinstance(r, RawMessage) or new(r):
-                            yield r
-                elif not isinstance(rec, Schema | Channel) or new(rec):
-                    yield rec
-            except (McapError, struct.error, zstandard.ZstdError, UnicodeDecodeError) as e:
-                self.truncated = True
-                self.problem = f"unreadable {Opcode(opcode).name} record: {e}"
-                return
+            except _ERRORS:
+                return False
+            if isinstance(rec, Chunk) and rec.compression not in ("zstd", "lz4", ""):
+                return False
+        return self._next_ok(f, q + 9 + length, size)
+
+    def _footer(self, pos: int, body: bytes) -> None:
+        if self._summary_checked:
+            return  # checked (and reported) when the file was opened
+        self._summary_checked = True
+        start, _, crc = struct.unpack("<QQI", body)
+        if crc and start:
+            # a footer that is not at the file's end: the summary is read from here
+            with open(self.path, "rb") as g:
+                g.seek(start)
+                summary = g.read(max(0, pos - start))
+            head = struct.pack("<BQ", Opcode.FOOTER, 20) + body[:16]
+            if zlib.crc32(head, zlib.crc32(summary)) != crc:
+                self._damage(start, "summary", "CRC mismatch", "not used", 0)
+
+    def _data_end(self, f: BinaryIO, pos: int, body: bytes) -> None:
+        """Check the data section's CRC, when the writer computed one (trot leaves it 0)."""
+        if len(body) < 4:
+            return
+        stored = int.from_bytes(body[:4], "little")
+        if not stored:
+            return
+        back = f.tell()
+        f.seek(0)
+        crc, left = 0, pos
+        while left:
+            piece = f.read(min(left, _PIECE))
+            if not piece:
+                break
+            crc = zlib.crc32(piece, crc)
+            left -= len(piece)
+        f.seek(back)
+        if crc != stored:
+            self._damage(pos, "data section", "CRC mismatch", "read record by record", 0)
+
+    # -- chunks ------------------------------------------------------------------------------
+
+    def _chunk(self, pos: int, body: bytes) -> list[Schema | Channel | RawMessage]:
+        try:
+            chunk = _parse(Chunk, body)
+        except _ERRORS as e:
+            raise _Bad(f"unreadable chunk header ({_why(e)})") from None
+        data = _decompress(chunk)
+        if chunk.uncompressed_crc and zlib.crc32(data) != chunk.uncompressed_crc:
+            try:
+                n = _count_messages(data)
+            except _ERRORS:
+                n = -1
+            raise _Bad("CRC mismatch in its uncompressed contents", n)
+        out: list[Schema | Channel | RawMessage] = []
+        try:
+            for r in _chunk_records(data):
+                out.append(r)
+        except _ERRORS as e:
+            n = len([r for r in out if isinstance(r, RawMessage)])
+            self._damage(pos, "chunk", f"unreadable after its first {n} messages ({_why(e)})",
+                         "the rest of it skipped")  # fmt: skip
+        return out
 
 
-def _read_record(f: BinaryIO, size: int) -> tuple[int, bytes]:
-    """The next record's opcode and body; ``size`` is the file's length in bytes."""
-    head = f.read(9)
-    if len(head) < 9:
-        raise _CutShort
-    opcode, length = _RECORD.unpack(head)
-    if f.tell() + length > size:  # not read at all: a garbage length would allocate it
-        raise _CutShort
-    body = f.read(length)
-    if len(body) < length:
-        raise _CutShort
-    return opcode, body
+def _decompress(chunk: Chunk) -> bytes:
+    size = chunk.uncompressed_size
+    if size > MAX_CHUNK_BYTES:
+        raise _Bad(f"claims {size} bytes uncompressed (more than {MAX_CHUNK_BYTES})")
+    if chunk.compression == "":
+        data = chunk.data
+    elif chunk.compression == "zstd":
+        out = bytearray()
+        try:
+            with zstandard.ZstdDecompressor().stream_reader(chunk.data) as r:
+                while len(out) <= size:
+                    piece = r.read(min(_PIECE, size + 1 - len(out)))
+                    if not piece:
+                        break
+                    out += piece
+        except zstandard.ZstdError as e:
+            raise _Bad(f"zstd cannot decompress it ({e})") from None
+        data = bytes(out)
+    elif chunk.compression == "lz4":
+        import lz4.frame  # optional; trot itself only writes zstd
+
+        try:
+            data = lz4.frame.decompress(chunk.data)
+        except RuntimeError as e:
+            raise _Bad(f"lz4 cannot decompress it ({e})") from None
+    else:
+        raise _Bad(f"unknown compression {chunk.compression[:20]!r}")
+    if len(data) != size:
+        got = f"more than {size}" if len(data) > size else str(len(data))
+        raise _Bad(f"decompresses to {got} bytes, not the {size} it claims")
+    return data
+
+
+def _count_messages(data: bytes) -> int:
+    off, end, n = 0, len(data), 0
+    while off + 9 <= end:
+        opcode, length = _RECORD.unpack_from(data, off)
+        off += 9 + length
+        n += opcode == Opcode.MESSAGE
+    return n
+
+
+def _chunk_times(body: bytes) -> tuple[int, int]:
+    if len(body) < 16:
+        return 0, 0
+    start, end = struct.unpack_from("<QQ", body)
+    return (start, end) if start <= end else (0, 0)
+
+
+def _attachment_name(body: bytes) -> str:
+    try:
+        (n,) = struct.unpack_from("<I", body, 16)
+        return body[20 : 20 + min(n, 80)].decode()
+    except (struct.error, UnicodeDecodeError):
+        return "(name unreadable)"
+
+
+def _name(opcode: int) -> str:
+    try:
+        return f"{Opcode(opcode).name} record"
+    except ValueError:
+        return f"record of opcode 0x{opcode:02x}"
+
+
+def _why(e: BaseException) -> str:
+    text = str(e).splitlines()[0] if str(e) else ""
+    return f"{type(e).__name__}: {text[:120]}" if text else type(e).__name__
 
 
 def _parse(cls: type, body: bytes):
     return cls.read(ReadDataStream(BytesIO(body)))
 
 
-def _chunk_records(chunk: Chunk) -> Iterator[Schema | Channel | RawMessage]:
-    if chunk.compression == "zstd":
-        data = zstandard.ZstdDecompressor().decompress(
-            chunk.data, max_output_size=chunk.uncompressed_size
-        )
-    elif chunk.compression == "":
-        data = chunk.data
-    elif chunk.compression == "lz4":
-        import lz4.frame  # optional; trot itself only writes zstd
-
-        data = lz4.frame.decompress(chunk.data)
-    else:
-        raise McapError(f"unknown chunk compression {chunk.compression!r}")
+def _chunk_records(data: bytes) -> Iterator[Schema | Channel | RawMessage]:
     off, end = 0, len(data)
     unpack_record, unpack_message = _RECORD.unpack_from, _MESSAGE.unpack_from
     while off < end:
@@ -174,6 +589,8 @@ def _chunk_records(chunk: Chunk) -> Iterator[Schema | Channel | RawMessage]:
         if stop > end:
             raise McapError("record runs past the end of its chunk")
         if opcode == Opcode.MESSAGE:
+            if length < 22:
+                raise McapError(f"a {length}-byte message record")
             ch, seq, log_time, pub_time = unpack_message(data, off)
             yield RawMessage(ch, seq, log_time, pub_time, data[off + 22 : stop])
         elif opcode == Opcode.SCHEMA:
