@@ -6,7 +6,7 @@ segments:
   - {name: settle, duration: 1}
   - {name: ramp-up, duration: 3, vx: 1.0, ramp: true}
   - {name: forward, duration: 6, vx: 1.0}
-  - {name: stop, duration: 3, ramp: 1}
+  - {name: stop, duration: 3, ramp: 2}
 expect:           # the trot core issue's tolerances on every held segment
   fell: 0
   velocity.settle.vx.abs_error: 0.03

@@ -11,7 +11,7 @@ segments:
   - {name: left-arc, duration: 5, vx: 0.4, omega: 0.5, ramp: 1}
   - {name: right-arc, duration: 5, vx: 0.3, omega: -0.5, ramp: 1}
   - {name: fast-arc, duration: 5, vx: 0.6, omega: 0.3, ramp: 1}
-  - {name: pivot, duration: 4, omega: -0.8, ramp: 1}
+  - {name: pivot, duration: 4, omega: -0.8, ramp: 1.5}
   - {name: stop, duration: 2, ramp: 1}
 expect:           # the trot core issue's tolerances on every held segment
   fell: 0

@@ -8,7 +8,7 @@ segments:
   - {name: settle, duration: 1}
   - {name: forward-left, duration: 5, vx: 0.3, vy: 0.1, ramp: 1}
   - {name: forward-right, duration: 5, vx: 0.5, vy: -0.1, ramp: 1}
-  - {name: back-left, duration: 5, vx: -0.3, vy: 0.2, ramp: 1}
+  - {name: back-left, duration: 5, vx: -0.3, vy: 0.2, ramp: 2}
   - {name: sideways, duration: 4, vy: -0.2, ramp: 1}
   - {name: stop, duration: 2, ramp: 1}
 expect:           # the trot core issue's tolerances on every held segment

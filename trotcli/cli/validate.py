@@ -13,13 +13,12 @@ from trotcli.yamlfile import InputError
 
 
 @click.command("validate")
-@click.argument(
-    "missions", nargs=-1, required=True, type=click.Path(dir_okay=False, path_type=Path)
-)
+@click.argument("missions", nargs=-1, required=True, type=click.Path(path_type=Path))
 def validate_cmd(missions: tuple[Path, ...]) -> None:
     """Check MISSIONS (YAML files): fields, limits and, for paths, feasibility.
 
-    Prints one line per mission; exit code 2 if any is bad.
+    Prints one line per mission, and a warning line for what loading changed (a velocity
+    step ramped to the robot's acceleration limit); exit code 2 if any is bad.
     """
     bad = 0
     for path in missions:
@@ -38,5 +37,7 @@ def validate_cmd(missions: tuple[Path, ...]) -> None:
                 f" m/s, |omega| {peaks[2]:.2f}/{lim.omega:g} rad/s"
             )
         click.echo(line)
+        for text in m.warnings:
+            click.echo(f"trot: warning: {text}", err=True)
     if bad:
         raise SystemExit(EXIT_BAD_INPUT)

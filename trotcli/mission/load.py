@@ -31,13 +31,22 @@ from trotcli.mission.references import (
     Yaw,
     corner_radius,
 )
-from trotcli.mission.velocity import Segment, VelocityScript
+from trotcli.mission.velocity import Segment, VelocityScript, limit_rates
 from trotcli.robot import Robot, resolve_robot, with_overrides
-from trotcli.yamlfile import InputError, Section, parse_yaml, read_yaml
+from trotcli.yamlfile import InputError, Section, brief, finite, parse_yaml, read_yaml
 
 KINDS = ("velocity", "curve", "waypoints")
 CURVES = ("lemniscate", "circle", "line")
 FRAMES = ("world", "start")
+
+#: What a mission may ask for (README "Missions"). A day of robot time is a 14 GB log; a
+#: shipped mission is under two minutes.
+MAX_ROBOT_TIME = 24 * 3600.0  # s, start-up and lead-in included
+MAX_SEGMENTS = 10_000
+MAX_WAYPOINTS = 10_000
+MAX_COORD = 10_000.0  # m, |x|, |y| of any point a mission names
+MAX_OFFSET = 1.0  # m, |c|: the tracked point is on the robot
+MAX_NAME = 100  # characters of a mission's or a segment's name
 
 
 @dataclass(frozen=True)
@@ -93,7 +102,7 @@ def mission_from_text(text: str, label: str, robot: Robot) -> Mission:
 
 def _load(data, text: str, path: Path, given: Robot | None) -> Mission:
     top = Section(data, path)
-    name = top.string("name", path.stem)
+    name = _name(top, "name", path.stem)
     description = top.raw("description", "")
     if not isinstance(description, str):
         raise top.error("description", "must be text")
@@ -109,11 +118,12 @@ def _load(data, text: str, path: Path, given: Robot | None) -> Mission:
     robot = with_overrides(robot, ctrl, sim)
     mission = Mission(str(path), name, kind, description, robot, text)
     if kind == "velocity":
-        mission.script = _velocity_script(top, robot)
+        mission.script, mission.warnings = _velocity_script(top, robot)
     else:
         mission.frame = top.string("frame", "world", choices=FRAMES)
         mission.tracker = _tracker(top, robot)
         mission.reference = _reference(top, robot, kind)
+        _check_robot_time(top, robot, mission.tracker.lead_in, mission.reference.duration, kind)
         check_feasible(mission, top)
     if top.has("expect"):
         segs = [s.name for s in mission.script.segments] if mission.script else []
@@ -122,15 +132,55 @@ def _load(data, text: str, path: Path, given: Robot | None) -> Mission:
     return mission
 
 
-def _velocity_script(top: Section, robot: Robot) -> VelocityScript:
+def _name(sec: Section, key: str, default: str) -> str:
+    """A name that reports, tables and `expect:` can show on one line."""
+    name = sec.string(key, default)
+    if len(name) > MAX_NAME or not name.isprintable():
+        raise sec.error(key, f"must be at most {MAX_NAME} printable characters, got {brief(name)}")
+    return name
+
+
+def _startup(robot: Robot) -> float:
+    c = robot.controller
+    return c.t_limp + c.t_stand + c.t_hold
+
+
+def _check_robot_time(
+    sec: Section, robot: Robot, lead_in: float, duration: float, key: str
+) -> None:
+    """Refuse a mission longer than MAX_ROBOT_TIME, before anything samples it."""
+    total = _startup(robot) + lead_in + duration
+    if not total <= MAX_ROBOT_TIME:  # also NaN
+        raise sec.error(
+            key,
+            f"asks for {total:.4g} s of robot time (start-up {_startup(robot):g} s"
+            f"{f' + lead-in {lead_in:g} s' if lead_in else ''} + mission {duration:.4g} s); "
+            f"a mission is at most {MAX_ROBOT_TIME:g} s (24 h)",
+        )
+
+
+def _velocity_script(top: Section, robot: Robot) -> tuple[VelocityScript, list[str]]:
     lim = robot.limits
     limits = {"vx": (lim.vx, "m/s"), "vy": (lim.vy, "m/s"), "omega": (lim.omega, "rad/s")}
     segments: list[Segment] = []
+    named: dict[str, tuple[str, int]] = {}  # expect: addresses segments by name
     t = 0.0
-    for item, where, line in top.items("segments"):
+    items = top.items("segments")
+    if len(items) > MAX_SEGMENTS:
+        raise top.error("segments", f"{len(items)} segments; a script has at most {MAX_SEGMENTS}")
+    for item, where, line in items:
         sec = Section(item, top.path, where, line)
-        name = sec.string("name", f"segment {len(segments)}")
+        name = _name(sec, "name", f"segment {len(segments)}")
+        if name in named:
+            other, other_line = named[name]
+            raise sec.error(
+                "name",
+                f"'{name}' is also the name of {other} (line {other_line}): segments must "
+                f"have distinct names (expect: and the reports address them by name)",
+            )
+        named[name] = (where, line)
         duration = sec.number("duration", positive=True, unit="s")
+        _check_robot_time(sec, robot, 0.0, t + duration, "duration")
         u = []
         for key, (m, unit) in limits.items():
             v = sec.number(key, 0.0, unit=unit)
@@ -153,7 +203,19 @@ def _velocity_script(top: Section, robot: Robot) -> VelocityScript:
         sec.done()
         segments.append(Segment(name, t, duration, (u[0], u[1], u[2]), ramp, line))
         t += duration
-    return VelocityScript(segments)
+    segments, notes = limit_rates(segments, lim.accel, lim.alpha)
+    warnings = [
+        f"{top.path}:{items[i][2]}: {items[i][1]} '{segments[i].name}': {note}" for i, note in notes
+    ]
+    end = VelocityScript(segments).command(t)
+    if any(end):
+        last = segments[-1]
+        warnings.append(
+            f"{top.path}:{last.line}: {items[-1][1]} '{last.name}': the script ends with U = "
+            f"({end[0]:g}, {end[1]:g}, {end[2]:g}) (vx, vy, omega): the run ends at that speed "
+            f"(on the robot, damping takes over from it); end with a segment at rest"
+        )
+    return VelocityScript(segments), warnings
 
 
 def _tracker(top: Section, robot: Robot) -> TrackerConfig:
@@ -166,9 +228,16 @@ def _tracker(top: Section, robot: Robot) -> TrackerConfig:
         K = (k, k, k)
     if any(k < 0 for k in K):
         raise sec.error("K", "gains must be >= 0")
-    c = sec.vector("c", 2, (0.05, 0.0), unit="m")
+    c = sec.vector("c", 2, (0.05, 0.0), unit="m", bound=MAX_OFFSET)
     step_rate = 1.0 / robot.controller.t_s
     rate = sec.number("rate", step_rate, positive=True, unit="Hz")
+    if max(K) * (1.0 / rate) >= 2.0:
+        raise sec.error(
+            "K",
+            f"{max(K):g} 1/s with an update every {1.0 / rate:g} s: K times the update period "
+            f"is {max(K) / rate:g} >= 2, and the tracking error grows at every update (below "
+            f"{2.0 * rate:g} 1/s at {rate:g} Hz)",
+        )
     if rate > step_rate + 1e-9:
         raise sec.error(
             "rate",
@@ -176,7 +245,7 @@ def _tracker(top: Section, robot: Robot) -> TrackerConfig:
             f"({step_rate:g} Hz for t_s = {robot.controller.t_s:g} s): the controller "
             f"takes a new command only when a leg changes phase",
         )
-    lead_in = sec.number("lead_in", 1.5, lo=0.0, unit="s")
+    lead_in = sec.number("lead_in", 1.5, lo=0.0, hi=MAX_ROBOT_TIME, unit="s")
     preview = sec.boolean("preview", True)
     sec.done()
     return TrackerConfig(K, c, 1.0 / rate, lead_in, preview)
@@ -201,28 +270,28 @@ def _reference(top: Section, robot: Robot, kind: str) -> Reference:
         ctype = sec.string("type", choices=CURVES)
         laps = sec.number("laps", 1.0, positive=True)
         if ctype == "lemniscate":
-            cx, cy = sec.vector("center", 2, (-2.0, 0.0), unit="m")
+            cx, cy = sec.vector("center", 2, (-2.0, 0.0), unit="m", bound=MAX_COORD)
             path = Lemniscate(
                 cx,
                 cy,
-                sec.number("size", positive=True, unit="m"),
+                sec.number("size", positive=True, hi=MAX_COORD, unit="m"),
                 sec.number("period", positive=True, unit="s"),
                 laps,
             )
         elif ctype == "circle":
-            cx, cy = sec.vector("center", 2, (0.0, 0.0), unit="m")
+            cx, cy = sec.vector("center", 2, (0.0, 0.0), unit="m", bound=MAX_COORD)
             direction = sec.string("direction", "ccw", choices=("ccw", "cw"))
             path = Circle(
                 cx,
                 cy,
-                sec.number("radius", positive=True, unit="m"),
+                sec.number("radius", positive=True, hi=MAX_COORD, unit="m"),
                 sec.number("period", positive=True, unit="s"),
                 direction == "ccw",
                 laps=laps,
             )
         else:
-            a = sec.vector("start", 2, unit="m")
-            b = sec.vector("end", 2, unit="m")
+            a = sec.vector("start", 2, unit="m", bound=MAX_COORD)
+            b = sec.vector("end", 2, unit="m", bound=MAX_COORD)
             if a == b:
                 raise sec.error("end", "must differ from start")
             path = Polyline([a, b], sec.number("speed", positive=True, unit="m/s"), 1.0)
@@ -234,14 +303,20 @@ def _reference(top: Section, robot: Robot, kind: str) -> Reference:
     items = top.items("waypoints")
     if len(items) < 2:
         raise top.error("waypoints", "needs at least two waypoints")
-    for item, where, line in items:
-        ok = (
-            isinstance(item, list)
-            and len(item) in (2, 3)
-            and all(isinstance(v, int | float) and not isinstance(v, bool) for v in item)
+    if len(items) > MAX_WAYPOINTS:
+        raise top.error(
+            "waypoints", f"{len(items)} waypoints; a mission has at most {MAX_WAYPOINTS}"
         )
+    for item, where, line in items:
+        ok = isinstance(item, list) and len(item) in (2, 3) and all(finite(v) for v in item)
         if not ok:
-            raise InputError(top.path, line, where, f"must be [x, y] or [x, y, yaw], got {item!r}")
+            raise InputError(
+                top.path, line, where, f"must be [x, y] or [x, y, yaw] (finite), got {brief(item)}"
+            )
+        if abs(item[0]) > MAX_COORD or abs(item[1]) > MAX_COORD:
+            raise InputError(
+                top.path, line, where, f"must be within ±{MAX_COORD:g} m, got {brief(item)}"
+            )
         p = (float(item[0]), float(item[1]))
         if pts and p == pts[-1]:
             raise InputError(top.path, line, where, "repeats the previous waypoint")
