@@ -28,13 +28,15 @@ def cut(src: Path, dst: Path, fraction: float) -> Path:
 
 
 def assert_prefix(short, whole) -> None:
-    """Everything in ``short`` is the start of ``whole``, value for value."""
+    """Everything in ``short`` is the start of ``whole``, value for value (a recovered
+    file's own last event, saying it was cut short, aside)."""
     n = len(short.ticks)
     for name in ("t", "q", "tau_ff", "pos", "contact", "phase"):
         np.testing.assert_array_equal(getattr(short.ticks, name), getattr(whole.ticks, name)[:n])
     m = len(short.steps)
     np.testing.assert_array_equal(short.steps.err, whole.steps.err[:m])
-    assert short.events == whole.events[: len(short.events)]
+    events = [e for e in short.events if e.kind != "cut_short"]
+    assert events == whole.events[: len(events)]
 
 
 @pytest.mark.parametrize("fraction", [0.35, 0.8, 0.999])
@@ -55,6 +57,12 @@ def test_truncated_log_is_read_and_recovered(full, tmp_path, fraction):
     assert len(fixed.ticks) == len(short.ticks)
     assert_prefix(fixed, short)
     assert fixed.metadata == short.metadata and fixed.mission_text == short.mission_text
+    # the recovered file still says that the run's end is missing, and where the cut was
+    assert fixed.cut_short and short.cut_short and not fixed.problems
+    assert fixed.cut_at == pytest.approx(short.cut_at) and short.cut_at is not None
+    assert fixed.events[-1].kind == "cut_short" and "cut short" in fixed.events[-1].text
+    assert fixed.events[:-1] == short.events
+    assert fixed.recovery["cut_short"] == "true"
 
 
 def test_log_cut_inside_its_first_records(full, tmp_path):

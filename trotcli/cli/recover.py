@@ -1,4 +1,5 @@
-"""`trot recover LOG`: rewrite a log cut short by a crash into one the Rerun viewer opens."""
+"""`trot recover LOG`: rewrite a log cut short by a crash, or damaged, into one the Rerun viewer
+opens, keeping every message that can still be read."""
 
 from __future__ import annotations
 
@@ -6,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from trotcli.cli.common import EXIT_BAD_INPUT
+from trotcli.cli.common import EXIT_BAD_INPUT, EXIT_FAILED
 from trotcli.log import LogError, recover
 
 
@@ -20,15 +21,35 @@ from trotcli.log import LogError, recover
 )
 def recover_cmd(log: Path, out: Path | None) -> None:
     """Rewrite the readable records of LOG (e.g. after SIGKILL or power loss) into a
-    complete MCAP file with its summary and footer."""
+    complete MCAP file with its summary and footer.
+
+    Damaged parts are skipped (a chunk failing its CRC) or rebuilt (a schema or channel
+    record), each named on stderr. Exit 0: everything readable was kept and nothing was
+    damaged; 1: the source was damaged and what is listed was lost; 2: LOG is unusable.
+    """
     out = out or log.with_name(log.stem + "-recovered.mcap")
     try:
         r = recover(log, out)
     except LogError as exc:
         click.echo(f"trot: error: {exc}", err=True)
         raise SystemExit(EXIT_BAD_INPUT) from None
-    how = f"the source was cut short ({r.problem})" if r.truncated else "the source was complete"
+    for line in r.damage:
+        click.echo(f"trot: warning: {log}: {line}", err=True)
+    if r.truncated:
+        at = f", t = {r.cut_at:.3f} s" if r.cut_at is not None else ""
+        how = f"the source was cut short at byte {r.cut_at_byte}{at} ({r.problem})"
+    else:
+        how = "the source's footer was intact"
+    if r.damage:
+        lost = f"{r.lost_messages}{' or more' if r.unknown_loss else ''} messages lost"
+        how += f"; it was damaged in {len(r.damage)} places ({lost}, see above)"
+    elif not r.truncated:
+        how = "the source was complete"
+    if r.unverified:
+        how += f"; {r.unverified} chunks or attachments had no CRC and were copied unchecked"
     click.echo(
         f"recovered: {out}: {r.messages} messages, {r.attachments} attachments, "
         f"{r.metadata} metadata records; {how}"
     )
+    if r.damage:
+        raise SystemExit(EXIT_FAILED)

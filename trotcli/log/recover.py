@@ -1,20 +1,30 @@
-"""Turn a log cut short by a crash into a complete MCAP file that every viewer opens.
+"""Turn a log cut short by a crash, or damaged, into a complete MCAP file every viewer opens.
 
 A killed run's file has whole records but no summary or footer; Rerun's viewer refuses it
 (and ``rerun mcap convert`` without ``--recover`` writes an empty recording). Rewriting every
 readable record, in file order, into a new file with the same schemas, channels, attachments,
 metadata and message times gives a valid file with everything that survived.
+
+Only what was checked is rewritten (new CRCs are computed over it): a chunk or attachment
+failing its CRC is left out, a lost schema or channel record is rebuilt (see
+:mod:`trotcli.log.scan`), and every loss is reported. When the source was cut short or
+damaged, the new file says so in a ``trot.recovery`` metadata record and, if cut short, in a
+last ``/events`` message (kind ``cut_short``), so that a reader of the recovered file still
+knows that the run's end is missing.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import contextlib
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from mcap.records import Attachment, Channel, Header, Metadata, Schema
 
+from trotcli.log import schemas
 from trotcli.log.errors import LogError
 from trotcli.log.mcapfile import McapFile
+from trotcli.log.reader import RECOVERY_NAME
 from trotcli.log.scan import RawMessage, Scanner
 
 CHUNK_BYTES = 1 << 20  # uncompressed; smaller chunks cost size, larger ones gain nothing
@@ -27,12 +37,24 @@ class Recovered:
     metadata: int
     truncated: bool  # whether the source was cut short (False: it was already complete)
     problem: str  # how the source ended, if it was cut short
+    damage: list[str] = field(default_factory=list)  # one line per damaged part of the source
+    lost_messages: int = 0  # messages known to be lost with the damage
+    unknown_loss: bool = False  # some damaged part held an unknown number of messages
+    cut_at_byte: int = 0  # where the source's readable data ends, if cut short
+    cut_at: float | None = None  # s, robot time of the last message kept, if cut short
+    unverified: int = 0  # chunks and attachments copied that had no CRC to check
+
+    @property
+    def complete(self) -> bool:
+        """The source was whole and undamaged: the copy holds all of it."""
+        return not self.truncated and not self.damage
 
 
 def recover(src: str | Path, dst: str | Path) -> Recovered:
     """Copy every readable record of ``src`` (any MCAP file) into a new, complete ``dst``.
 
-    Raises :class:`LogError` if ``src`` is not MCAP or ``dst`` is ``src``.
+    Raises :class:`LogError` if ``src`` is not MCAP, ``dst`` is ``src`` or ``dst`` cannot
+    be written.
     """
     src, dst = Path(src), Path(dst)
     if dst.exists() and dst.resolve() == src.resolve():
@@ -41,36 +63,102 @@ def recover(src: str | Path, dst: str | Path) -> Recovered:
     records = iter(scanner)
     header = next(records)  # the Scanner raises LogError unless this is a Header
     assert isinstance(header, Header)
-    out = McapFile(dst, profile=header.profile, library=header.library, background=False)
+    try:
+        out = McapFile(dst, profile=header.profile, library=header.library, background=False)
+    except OSError as e:
+        raise LogError(f"{dst}: cannot write: {e.strerror or e}") from None
     schema_ids: dict[int, int] = {0: 0}
     channel_ids: dict[int, int] = {}
+    events_channel: int | None = None
     n_msg = n_att = n_meta = 0
+    start_ns: int | None = None
+    last_log_time = 0
     try:
         for rec in records:
             if isinstance(rec, RawMessage):
                 ch = channel_ids.get(rec.channel_id)
-                if ch is not None:  # a message whose channel was lost cannot be decoded
+                if ch is not None:  # the scanner rebuilt every channel it could
                     out.add(ch, rec.log_time, rec.data, rec.sequence, rec.publish_time)
                     n_msg += 1
+                    last_log_time = max(last_log_time, rec.log_time)
                     if out.chunk_bytes >= CHUNK_BYTES:
                         out.flush_chunk()
             elif isinstance(rec, Schema):
                 schema_ids[rec.id] = out.register_schema(rec.name, rec.encoding, rec.data)
             elif isinstance(rec, Channel):
-                channel_ids[rec.id] = out.register_channel(
+                cid = out.register_channel(
                     rec.topic,
                     rec.message_encoding,
                     schema_ids.get(rec.schema_id, 0),
                     rec.metadata,
                 )
+                channel_ids[rec.id] = cid
+                if rec.topic == schemas.TOPIC_EVENTS and rec.message_encoding == "protobuf":
+                    events_channel = cid
             elif isinstance(rec, Attachment):
                 out.add_attachment(
                     rec.name, rec.media_type, rec.data, rec.log_time, rec.create_time
                 )
                 n_att += 1
             elif isinstance(rec, Metadata):
-                out.add_metadata(rec.name, dict(rec.metadata))
+                meta = dict(rec.metadata)
+                if rec.name == schemas.METADATA_NAME and start_ns is None:
+                    with contextlib.suppress(KeyError, ValueError):
+                        start_ns = int(meta["start_time_ns"])
+                out.add_metadata(rec.name, meta)
                 n_meta += 1
+        cut_at = None
+        if scanner.truncated and start_ns is not None and last_log_time:
+            cut_at = (last_log_time - start_ns) / 1e9
+        lost = sum(d.messages for d in scanner.damage if d.messages > 0)
+        unknown = any(d.messages < 0 for d in scanner.damage)
+        lines = [d.line() for d in scanner.damage]
+        if scanner.truncated and events_channel is not None and last_log_time:
+            where = f"t = {cut_at:.3f} s, " if cut_at is not None else ""
+            text = (
+                f"log cut short ({where}byte {scanner.cut_at} of {src.name}): the run went on "
+                "past this point; recovered by trot recover"
+            )
+            out.add(events_channel, last_log_time, _log_message(last_log_time, text))
+        if scanner.truncated or scanner.damage:
+            out.add_metadata(
+                RECOVERY_NAME,
+                {
+                    "source": str(src),
+                    "cut_short": "true" if scanner.truncated else "false",
+                    "cut_at_byte": str(scanner.cut_at) if scanner.truncated else "",
+                    "cut_at": f"{cut_at:.9f}" if cut_at is not None else "",
+                    "problem": scanner.problem,
+                    "damaged_parts": str(len(lines)),
+                    "lost_messages": str(lost) + (" or more" if unknown else ""),
+                    "damage": "\n".join(lines),
+                },
+            )
+    except OSError as e:
+        raise LogError(f"{dst}: writing failed: {e}") from None
     finally:
-        out.finish()
-    return Recovered(n_msg, n_att, n_meta, scanner.truncated, scanner.problem)
+        try:
+            out.finish()
+        except OSError as e:
+            raise LogError(f"{dst}: writing failed: {e}") from None
+    return Recovered(
+        n_msg,
+        n_att,
+        n_meta,
+        scanner.truncated,
+        scanner.problem,
+        lines,
+        lost,
+        unknown,
+        scanner.cut_at if scanner.truncated else 0,
+        cut_at,
+        scanner.unverified,
+    )
+
+
+def _log_message(ns: int, text: str) -> bytes:
+    from foxglove_schemas_protobuf.Log_pb2 import Log
+
+    msg = Log(level=schemas.LEVELS["warning"], message=text, name="cut_short")
+    msg.timestamp.FromNanoseconds(ns)
+    return msg.SerializeToString()

@@ -122,6 +122,7 @@ class Scanner:
         self.cut_at = 0
         self.damage: list[Damage] = []
         self.is_trot = False
+        self.unverified = 0  # chunks and attachments read that carry no CRC to check
         self._summary_schemas: dict[int, Schema] | None = None
         self._summary_channels: dict[int, Channel] = {}
         self._summary_checked = False
@@ -144,21 +145,27 @@ class Scanner:
                 raise LogError(f"{self.path}: not an MCAP file")
             size = self.path.stat().st_size
             head = f.read(9)
-            if len(head) < 9:
-                raise LogError(f"{self.path}: not an MCAP file (cut short in its header)")
-            opcode, length = _RECORD.unpack(head)
-            if opcode != Opcode.HEADER:
-                raise LogError(f"{self.path}: not an MCAP file (no header record)")
-            if length > size - 17:
-                raise LogError(f"{self.path}: not an MCAP file (cut short in its header)")
-            try:
-                header = _parse(Header, f.read(length))
-            except _ERRORS as e:
-                self._damage(8, "header record", _why(e), "read as an empty header")
+            opcode, length = _RECORD.unpack(head) if len(head) == 9 else (0, 0)
+            header: Header | None = None
+            after = 17 + length
+            if len(head) == 9 and opcode == Opcode.HEADER and after <= size:
+                try:
+                    header = _parse(Header, f.read(length))
+                except _ERRORS as e:
+                    self._damage(8, "header record", _why(e), "read as an empty header", 0)
+            else:
+                q = self._resync(f, 9, size) if len(head) == 9 else None
+                if q is None:
+                    self._cut(8, "the file ends inside its header record (cut short)")
+                    yield Header(profile="", library="")
+                    return
+                self._damage(8, "header record", "unreadable", f"{q - 8} bytes skipped", 0)
+                after = q
+            if header is None:
                 header = Header(profile="", library="")
             self.is_trot = header.library.startswith("trot/")
             self._read_summary(f, size)
-            f.seek(17 + length)
+            f.seek(after)
             yield header
             yield from self._rest(f, size)
         except OSError as e:
@@ -332,6 +339,7 @@ class Scanner:
                         stored = int.from_bytes(body[-4:], "little")
                         if stored and zlib.crc32(body[:-4]) != stored:
                             raise _Bad("CRC mismatch")
+                        self.unverified += not stored
                         yield rec
                     elif isinstance(rec, Metadata):
                         self.is_trot = self.is_trot or rec.name == "trot"
@@ -489,6 +497,7 @@ class Scanner:
         except _ERRORS as e:
             raise _Bad(f"unreadable chunk header ({_why(e)})") from None
         data = _decompress(chunk)
+        self.unverified += not chunk.uncompressed_crc
         if chunk.uncompressed_crc and zlib.crc32(data) != chunk.uncompressed_crc:
             try:
                 n = _count_messages(data)
