@@ -77,7 +77,10 @@ sim:
   start_noise: 0.02              # rad, uniform joint-angle jitter at spawn, drawn from --seed
 
 foot_contact:                    # MuJoCo's foot sphere (geometry.foot_radius; sliding friction: sim.friction)
-  torsional: 0.02                # m, spin friction (a rubber ball's contact patch resists twisting)
-  rolling: 0.01                  # m, rolling friction
+  # A 2 cm rubber ball under ~60 N touches on a patch of radius a ≈ 4 mm: spin friction
+  # ≈ (3π/16)·μ·a ≈ 0.002 m, rolling resistance ≈ a tenth of a ≈ 0.0005 m. (Menagerie's 0.02 and
+  # 0.01 would need a patch wider than the ball, and turn ω 1.0 at 0.94 rad/s.)
+  torsional: 0.002               # m, spin friction coefficient
+  rolling: 0.0005                # m, rolling friction coefficient
   solref: [0.005, 1.0]           # s, 1: contact spring time constant and damping ratio
   solimp: [0.9, 0.95, 0.001]     # d0, dwidth, width (m): MuJoCo's default impedance
