@@ -16,19 +16,31 @@ def yaw_from_quat(q: np.ndarray) -> np.ndarray:
     return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
-def status_of(events, truncated: bool) -> str:
-    kinds = {e.kind for e in events}
-    if "fall" in kinds:
-        return "fell"
-    if "abort" in kinds:
-        return "aborted"
-    if "end" in kinds:
-        return "done"
-    return "incomplete" if truncated else "unknown"
+# The tick fields run_data reads: `trot analyze` decodes only these (a 1-hour log's every
+# field would take 1.7 GB as float64).
+TICK_FIELDS = ("t", "pos", "quat", "vel", "gyro", "u", "track_ref")
+
+
+def status_of(events) -> str:
+    """How the run ended, as its events say: ``fell``, ``tripped`` (the safety layer
+    stopped it), ``aborted`` (a signal or a failure stopped it), ``done``; ``incomplete``
+    when no event says (a log cut short before its end, or one whose events were lost).
+    Being cut short does not change a status the log records (a run killed while damping
+    after a trip still tripped): ``LogData.cut_short`` says that, beside the status."""
+    status = "incomplete"
+    for e in events:
+        if e.kind == "fall":
+            return "fell"
+        if e.kind == "abort" and status != "tripped":
+            status = "tripped" if e.text.startswith("safety trip") else "aborted"
+        elif e.kind == "end" and status == "incomplete":
+            status = "done"
+    return status
 
 
 def run_data(d) -> RunData:
-    """RunData of a log: the mission-time part (t >= 0) of its ticks."""
+    """RunData of a log (read whole, or with ``read_log(fields=TICK_FIELDS)``): the
+    mission-time part (t >= 0) of its ticks."""
     cfg = d.config.get("mission", {})
     t_zero = float(cfg.get("t_zero", 0.0))
     tk = d.ticks
@@ -75,7 +87,7 @@ def run_data(d) -> RunData:
         X_ref=tk.track_ref[sel],
         xy=pos[:, :2],
         segments=segments,
-        status=status_of(d.events, d.truncated),
+        status=status_of(d.events),
         events=events,
         loop=loop,
         period=period,

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from trotcli.analysis.fromlog import run_data
+from trotcli.analysis.fromlog import TICK_FIELDS, run_data
 from trotcli.analysis.metrics import SCHEMA, compute
 from trotcli.analysis.report import comparison_table, format_metrics
 from trotcli.cli.common import EXIT_BAD_INPUT
@@ -19,7 +19,9 @@ def analyze_logs(paths):
     """[(path, LogData, RunData, metrics)] for each log; LogError for a bad one."""
     out = []
     for p in paths:
-        d = read_log(p)
+        d = read_log(p, fields=TICK_FIELDS)
+        for line in d.problems:  # a damaged log is read in part: say what is missing
+            click.echo(f"trot: warning: {p}: {line}", err=True)
         rd = run_data(d)
         out.append((p, d, rd, compute(rd)))
     return out
@@ -32,6 +34,8 @@ def json_document(results) -> dict:
             {
                 "log": str(p),
                 "truncated": d.truncated,
+                "cut_short": d.cut_short,
+                "problems": d.problems,
                 "mission": {
                     "name": d.metadata.get("mission", d.mission_name),
                     "kind": d.metadata.get("kind", ""),
@@ -87,8 +91,12 @@ def analyze_cmd(
             trunc = (
                 " (truncated: the run was killed; recover it with trot recover)"
                 if (d.truncated)
+                else " (cut short: the run's end is not in the log)"
+                if d.cut_short
                 else ""
             )
+            if d.corrupt:
+                trunc += f" (damaged: read in part, {len(d.problems)} problems on stderr)"
             click.echo(
                 f"{p}: mission {name}, {d.metadata.get('backend', '?')}, {m['status']}, "
                 f"{m['mission_time']:.1f} s of {rd.duration:.1f} s{trunc}"
