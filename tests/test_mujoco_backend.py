@@ -1,0 +1,166 @@
+"""The MuJoCo backend behaves as the PyBullet one: spawn, state, contacts, determinism; and its
+motor PD, closed inside MuJoCo's actuators, is the Python PD to float error."""
+
+import dataclasses
+from math import atan2
+
+import mujoco
+import numpy as np
+import pytest
+
+from trotcli.backends import SIM_ENGINES, UnknownEngine, engine_robot, make_sim
+from trotcli.backends.base import Backend
+from trotcli.backends.mujoco_sim import MujocoBackend, SimError
+from trotcli.control.controller import Controller
+
+
+@pytest.fixture(scope="module")
+def mj_robot(robot):
+    """The robot as MuJoCo runs it: the authors' Kd, joint friction fed forward."""
+    c = dataclasses.replace(robot.controller, kd=10.0, friction_ff=1.0, t_limp=0.3, t_stand=1.0)
+    return dataclasses.replace(robot, controller=c)
+
+
+def _commands(robot, seconds):
+    """A recorded command stream: limp, stand-up, hold, trot in place turning (from the
+    controller run closed-loop on the MuJoCo A1)."""
+    be = MujocoBackend(robot)
+    ctrl = Controller(robot)
+    s = be.reset()
+    out = []
+    for k in range(int(round(seconds / robot.controller.dt))):
+        cmd = ctrl.tick(k * robot.controller.dt, s, (0.2, 0.0, 0.5))
+        out.append(cmd)
+        s = be.step(cmd)
+    be.close()
+    return out
+
+
+@pytest.fixture(scope="module")
+def stream(mj_robot):
+    t_trot = mj_robot.controller.t_limp + mj_robot.controller.t_stand + mj_robot.controller.t_hold
+    return _commands(mj_robot, t_trot + 0.6)
+
+
+def test_the_actuator_pd_is_the_python_pd(mj_robot, stream):
+    """Replaying the stream one physics step at a time, each step's actuator force equals
+    tau_ff + Kp (q_ref - q) + Kd (dq_ref - dq), clamped, from the state before that step; and
+    stepping twice in one mj_step call is the same trajectory, bit for bit."""
+    a, b = MujocoBackend(mj_robot), MujocoBackend(mj_robot)
+    a.reset(), b.reset()
+    lim = mj_robot.torque_limit
+    worst, saturated = 0.0, 0
+    for cmd in stream:
+        sa = a.step(cmd)
+        m, d = b.m, b.d
+        d.ctrl[:] = [
+            f + p * q + v * w
+            for f, p, q, v, w in zip(cmd.tau, cmd.kp, cmd.q, cmd.kd, cmd.dq, strict=True)
+        ]
+        m.actuator_biasprm[:, 1] = [-k for k in cmd.kp]
+        m.actuator_biasprm[:, 2] = [-k for k in cmd.kd]
+        for _ in range(b.substeps):
+            q, dq = d.qpos[7:19].copy(), d.qvel[6:18].copy()
+            pd = np.array(cmd.tau) + np.array(cmd.kp) * (np.array(cmd.q) - q)
+            pd += np.array(cmd.kd) * (np.array(cmd.dq) - dq)
+            saturated += int(np.sum(np.abs(pd) > lim))
+            mujoco.mj_step(m, d)
+            worst = max(worst, float(np.max(np.abs(d.actuator_force - np.clip(pd, -lim, lim)))))
+        assert np.array_equal(d.qpos[7:19], np.array(sa.q))
+        assert np.array_equal(d.qvel[6:18], np.array(sa.dq))
+        assert list(d.actuator_force) == sa.tau
+    assert worst < 1e-9  # N·m: the two forms of the PD differ only in rounding
+    assert max(abs(t) for c in stream for t in c.tau) > 1.0  # the stream carries feed-forward
+    a.close(), b.close()
+
+
+def test_same_seed_same_stream_and_the_seed_matters(mj_robot, stream):
+    def run(seed):
+        be = MujocoBackend(mj_robot, seed=seed)
+        out = [be.reset()]
+        out += [be.step(c) for c in stream[:400]]
+        be.close()
+        return out
+
+    one, two, other = run(3), run(3), run(4)
+    assert all(x == y for x, y in zip(one, two, strict=True))
+    assert one[0].q != other[0].q
+
+
+def test_spawn_is_the_pybullet_backends(robot):
+    from trotcli.backends.pybullet_sim import PyBulletBackend
+
+    pb = PyBulletBackend(robot, seed=11)
+    mj = MujocoBackend(robot, seed=11)
+    start = (1.0, -2.0, 0.7)
+    s_pb, s_mj = pb.reset(start), mj.reset(start)
+    pb.close(), mj.close()
+    assert s_mj.q == pytest.approx(s_pb.q, abs=1e-12)
+    assert s_mj.pos == pytest.approx(s_pb.pos, abs=1e-9)
+    assert s_mj.quat == pytest.approx(s_pb.quat, abs=1e-9)
+    w, x, y, z = s_mj.quat
+    assert atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)) == pytest.approx(0.7)
+
+
+def test_the_state_is_the_trunk_origin_not_its_centre_of_mass(mj_robot, stream):
+    be = MujocoBackend(mj_robot)
+    be.reset((0.5, 0.2, 1.0))
+    for c in stream[:900]:
+        s = be.step(c)
+    trunk = mujoco.mj_name2id(be.m, mujoco.mjtObj.mjOBJ_BODY, "trunk")
+    mujoco.mj_forward(be.m, be.d)
+    assert s.pos == pytest.approx(tuple(be.d.xpos[trunk]), abs=1e-12)
+    com = be.d.xipos[trunk] - be.d.xpos[trunk]
+    rot = be.d.xmat[trunk].reshape(3, 3)
+    assert com == pytest.approx(rot @ be.m.body_ipos[trunk], abs=1e-12)
+    # the trunk's COM (with the 1 g imu_link fused into it) is the robot file's trunk_com
+    assert be.m.body_ipos[trunk] == pytest.approx(mj_robot.trunk_com, abs=1e-5)
+    assert np.linalg.norm(com) > 0.01  # so the two are told apart
+    # the velocity is the origin's too: v_origin = v_com - ω × (com offset)
+    vel = np.zeros(6)
+    mujoco.mj_objectVelocity(be.m, be.d, mujoco.mjtObj.mjOBJ_XBODY, trunk, vel, 0)
+    assert s.omega_world == pytest.approx(tuple(vel[:3]), abs=1e-9)
+    assert s.vel == pytest.approx(tuple(vel[3:]), abs=1e-9)
+    be.close()
+
+
+def test_foot_contacts_per_leg(mj_robot, stream):
+    be = MujocoBackend(
+        dataclasses.replace(mj_robot, sim=dataclasses.replace(mj_robot.sim, start_height=0.6))
+    )
+    assert be.reset().contact == (False,) * 4  # in the air
+    be.close()
+    be = MujocoBackend(mj_robot)
+    be.reset()
+    seen = set()
+    for c in stream:
+        seen.add(be.step(c).contact)
+    be.close()
+    assert (True,) * 4 in seen  # standing
+    assert (True, False, False, True) in seen and (False, True, True, False) in seen  # trotting
+
+
+def test_the_backend_contract(robot):
+    be = make_sim("mujoco", robot)
+    assert isinstance(be, Backend)
+    assert (be.name, be.engine, be.simulated, be.has_pose_stream) == (
+        "mujoco",
+        "mujoco",
+        True,
+        False,
+    )
+    assert be.controller_overrides == {} and be.warnings() == []
+    be.reset()
+    be.close()
+    assert SIM_ENGINES == ("pybullet", "mujoco")
+    # PyBullet's missing armature lives with PyBullet, under a mission's overrides
+    assert engine_robot(robot, "pybullet").controller.kd == 5.0
+    assert engine_robot(robot, "mujoco") is robot
+    with pytest.raises(UnknownEngine, match="unknown simulator engine 'ode'"):
+        make_sim("ode", robot)
+
+
+def test_gui_without_a_display_is_one_line(robot, monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    with pytest.raises(SimError, match="^--gui needs a display"):
+        MujocoBackend(robot, gui=True)
