@@ -8,12 +8,13 @@ instead of letting the tracker's saturation silently ruin the tracking.
 
 from __future__ import annotations
 
-from math import hypot
+from math import ceil, floor, hypot, inf, isfinite
 
 from trotcli.control.tracker import Tracker
 from trotcli.yamlfile import Section
 
 DT = 0.02  # s, sampling of the check
+MAX_SAMPLES = 100_000  # what one check may cost: about half a second
 
 
 def rear_hip_midpoint(robot) -> tuple[float, float]:
@@ -29,6 +30,43 @@ def make_tracker(mission) -> Tracker:
     return Tracker((cx + cfg.c[0], cy + cfg.c[1]), cfg.K, (lim.vx, lim.vy, lim.omega))
 
 
+def sample_times(ref) -> tuple[list[float], dict[int, int]]:
+    """Mission times (s) at which to check ``ref``, at most about MAX_SAMPLES of them, and the
+    whole laps skipped before some of them ({index: laps}).
+
+    A short reference is sampled every DT. A long one that repeats (laps of a curve) is
+    sampled every DT over the soft start and one whole lap, and over one lap and the soft stop
+    at the end: in between, at the same speed, every lap asks for exactly what the first did.
+    A long one that does not (waypoints) is sampled every DT over both soft ramps and more
+    coarsely in between, where the speed is constant and the corners were sized to the limits.
+    """
+    T = ref.duration
+    n = max(2, int(T / DT) + 1)
+    if n <= MAX_SAMPLES:
+        return [T * k / (n - 1) for k in range(n)], {}
+    lap = ref.path.lap
+    head = ref.ramp + (lap if lap else 1.0)
+    if lap:
+        per_lap = ceil(lap / DT)
+        dt = lap / per_lap
+        j1 = ceil(head / dt)  # the first window ends here: the soft start and a whole lap
+        j_last = floor(T / dt)
+        laps = (j_last - 2 * j1) // per_lap  # whole laps between the two windows
+        if laps >= 1:
+            first = [j * dt for j in range(j1 + 1)]
+            j2 = j1 + laps * per_lap
+            rest = [j * dt for j in range(j2 + 1, j_last + 1)]
+            if T - rest[-1] > 1e-9 * T:
+                rest.append(T)
+            return [*first, *rest], {len(first): laps}
+    m = max(1, int(head / DT))
+    middle = max(1, int(MAX_SAMPLES - 2 * m))
+    times = [head * k / m for k in range(m)]
+    times += [head + (T - 2 * head) * k / middle for k in range(middle)]
+    times += [T - head + head * k / m for k in range(m + 1)]
+    return times, {}
+
+
 def exceedances(mission) -> list[tuple[str, float, float, float, float]]:
     """Worst violation per quantity: (name, value, limit, t, arc length). Empty if feasible."""
     ref = mission.reference
@@ -41,22 +79,30 @@ def exceedances(mission) -> list[tuple[str, float, float, float, float]]:
         "acceleration": (lim.accel, "m/s^2"),
     }
     worst: dict[str, tuple[float, float, float]] = {}
-    n = max(2, int(ref.duration / DT) + 1)
+    times, skips = sample_times(ref)
+    arcs: list[float] = []  # arc length at each sample (m)
     arc = 0.0
     prev = None
-    for k in range(n):
-        t = ref.duration * k / (n - 1)
+    for k, t in enumerate(times):
         x, y, th, xd, yd, thd = ref.at(t)
+        if k in skips:  # whole laps left out: the path is where it was, a lap per lap later
+            laps, per_lap = skips[k], round(ref.path.lap / (times[1] - times[0]))
+            arc += laps * (arcs[k - 1] - arcs[k - 1 - per_lap])
+            prev = (prev[0] + laps * ref.path.lap, *prev[1:])
         u = tracker.b_inverse(th, xd, yd, thd)
         vals = {"vx": abs(u[0]), "vy": abs(u[1]), "omega": abs(u[2])}
         if prev is not None:
             dt = t - prev[0]
             arc += hypot(x - prev[1], y - prev[2])
             vals["acceleration"] = hypot(xd - prev[3], yd - prev[4]) / dt
+        arcs.append(arc)
         prev = (t, x, y, xd, yd)
         for name, v in vals.items():
+            if not isfinite(v):  # an overflow is as far over any limit as it gets
+                v = inf
             m = bounds[name][0]
-            if v > m * (1 + 1e-6) and v - m > worst.get(name, (0.0,))[0]:
+            # the first place of the worst (a later lap equal to rounding does not move it)
+            if v > m * (1 + 1e-6) and v - m > worst.get(name, (0.0,))[0] * (1 + 1e-9):
                 worst[name] = (v - m, t, arc)
     return [
         (name, bounds[name][0] + over, bounds[name][0], t, s)
@@ -68,7 +114,8 @@ def peak_commands(mission) -> tuple[float, float, float]:
     """Largest |vx|, |vy|, |ω| the reference's feed-forward asks for along the whole path."""
     tracker = make_tracker(mission)
     peaks = [0.0, 0.0, 0.0]
-    for _, _, _, th, xd, yd, thd in mission.reference.sample(DT):
+    for t in sample_times(mission.reference)[0]:
+        _, _, th, xd, yd, thd = mission.reference.at(t)
         u = tracker.b_inverse(th, xd, yd, thd)
         for i in range(3):
             peaks[i] = max(peaks[i], abs(u[i]))

@@ -20,6 +20,7 @@ class Path:
     """A planar path parameterised by its own time σ in [0, duration]."""
 
     duration: float
+    lap: float | None = None  # s of path time after which the path repeats itself, if it does
 
     def point(self, s: float) -> tuple[float, float, float, float]:
         """(x, y, dx/dσ, dy/dσ) at path time σ."""
@@ -43,6 +44,10 @@ class Lemniscate(Path):
     @property
     def duration(self) -> float:
         return self.t_f * self.laps
+
+    @property
+    def lap(self) -> float:
+        return self.t_f
 
     def point(self, s):
         w = 2.0 * pi / self.t_f
@@ -86,6 +91,10 @@ class Circle(Path):
     @property
     def duration(self) -> float:
         return self.period * self.laps
+
+    @property
+    def lap(self) -> float:
+        return self.period
 
     def point(self, s):
         w = (2.0 * pi / self.period) * (1.0 if self.ccw else -1.0)
