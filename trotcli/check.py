@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
 import datetime as dt
+import multiprocessing
+import signal
 import xml.etree.ElementTree as ET
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
@@ -14,7 +17,7 @@ from trotcli.log import read_log
 from trotcli.log.runlog import log_path, open_run_log
 from trotcli.mission import load_mission
 from trotcli.mission.expect import Expectation
-from trotcli.runner import mission_t_zero
+from trotcli.runner import StopFlag, mission_t_zero, stop_on_signals
 from trotcli.simulate import simulate
 
 
@@ -33,14 +36,51 @@ class CheckResult:
         return self.status == "done" and all(ok for _, _, ok in self.checks)
 
 
-def check_one(path: str, out_dir: str, seed: int = 0) -> CheckResult:
-    """Run one mission headless with a log, then compare the log's metrics with expect:."""
+class SharedStop(StopFlag):
+    """A StopFlag that every worker process of one ``trot check`` sees: a signal to the
+    parent (SIGTERM reaches it alone) stops the missions running in the workers too."""
+
+    def __init__(self, shared=None) -> None:
+        super().__init__()
+        # the signal's number, in memory shared with the workers (read every tick: no lock)
+        self.shared = shared if shared is not None else multiprocessing.RawValue("i", 0)
+
+    def set(self, reason: str) -> None:
+        super().set(reason)
+        with contextlib.suppress(KeyError):
+            self.shared.value = self.shared.value or signal.Signals[reason]
+
+    def __bool__(self) -> bool:
+        if not self.reason and self.shared.value:
+            self.reason = signal.Signals(self.shared.value).name
+        return bool(self.reason)
+
+
+_worker_stop: StopFlag | None = None
+
+
+def _worker_init(shared) -> None:
+    """In each worker: signals only stop the mission (a Ctrl-C reaches the whole group)."""
+    global _worker_stop
+    _worker_stop = SharedStop(shared)
+    stop_on_signals(_worker_stop)
+
+
+def check_one(path: str, out_dir: str, seed: int = 0, stop: StopFlag | None = None) -> CheckResult:
+    """Run one mission headless with a log, then compare the log's metrics with expect:.
+
+    A set ``stop`` (a signal) ends the mission the way `trot run` ends it, its log finished;
+    one not yet begun is not run."""
+    if stop is None:  # (not `or`: a StopFlag not yet set is falsy)
+        stop = _worker_stop if _worker_stop is not None else StopFlag()
     m = load_mission(path)
+    if stop:
+        return CheckResult(path, m.name, "aborted", "", 0.0, error=f"not run: {stop.reason}")
     lp = log_path(Path(out_dir), m.name)
     log = open_run_log(lp, m, t_zero=mission_t_zero(m), backend="sim", seed=seed, check="1")
     res = None
     try:
-        res = simulate(m, seed=seed, log=log)
+        res = simulate(m, seed=seed, log=log, stop=stop)
     except Exception as exc:  # a crash is a failed check, reported, not a dead worker
         return CheckResult(
             path, m.name, "error", str(lp), 0.0, error=f"{type(exc).__name__}: {exc}"
@@ -53,19 +93,30 @@ def check_one(path: str, out_dir: str, seed: int = 0) -> CheckResult:
 
 
 def check_all(
-    paths: list[str], out_dir: Path, jobs: int = 1, seed: int = 0, on_result=None
+    paths: list[str],
+    out_dir: Path,
+    jobs: int = 1,
+    seed: int = 0,
+    on_result=None,
+    stop: SharedStop | None = None,
 ) -> list[CheckResult]:
-    """Check every mission, in ``jobs`` processes; results in the order of ``paths``."""
+    """Check every mission, in ``jobs`` processes; results in the order of ``paths``.
+
+    ``stop`` (set by the caller's signal handlers) stops the missions running, in every
+    worker, and the rest are not run."""
     out_dir.mkdir(parents=True, exist_ok=True)
+    stop = stop if stop is not None else SharedStop()
     if jobs <= 1:
         results = []
         for p in paths:
-            r = check_one(p, str(out_dir), seed)
+            r = check_one(p, str(out_dir), seed, stop)
             if on_result:
                 on_result(r)
             results.append(r)
         return results
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
+    with ProcessPoolExecutor(
+        max_workers=jobs, initializer=_worker_init, initargs=(stop.shared,)
+    ) as pool:
         futures = [pool.submit(check_one, p, str(out_dir), seed) for p in paths]
         results = []
         for f in futures:

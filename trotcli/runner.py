@@ -7,6 +7,7 @@ the next 2 ms slot. Mission time 0 is when the trot starts (plus, on a path, the
 
 from __future__ import annotations
 
+import signal
 import time
 from array import array
 from dataclasses import dataclass, field
@@ -41,6 +42,43 @@ class StopFlag:
         return bool(self.reason)
 
 
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+def stop_on_signals(stop: StopFlag) -> dict:
+    """From now on SIGINT and SIGTERM only set ``stop`` (with the signal's name): the run in
+    progress, or the next one, ends the way a stop does. Returns the handlers replaced, for
+    :func:`restore_signals`.
+
+    A verb installs this before it opens anything (a backend, a log) and keeps it until it
+    exits: a signal arriving before the handler, or after the default one is back, kills the
+    process with a log half written ("Aborted!", exit -2 or -15). A second signal while
+    stopping changes nothing; the handler does no more than set a string, so it is safe at
+    any point of the loop.
+    """
+
+    def handler(signum: int, frame) -> None:
+        stop.set(signal.Signals(signum).name)
+
+    return {s: signal.signal(s, handler) for s in STOP_SIGNALS}
+
+
+def restore_signals(previous: dict) -> None:
+    for s, h in previous.items():
+        signal.signal(s, h)
+
+
+def ignore_signals_while_exiting() -> None:
+    """For a verb that is done and about to exit: SIGINT and SIGTERM are ignored from here.
+
+    Python puts the default action back on every signal with a Python handler while it shuts
+    down (but leaves an ignored one ignored), so a Ctrl-C in those last milliseconds would
+    otherwise end a finished run with exit -2 instead of its own exit code.
+    """
+    for s in STOP_SIGNALS:
+        signal.signal(s, signal.SIG_IGN)
+
+
 @dataclass
 class Trace:
     """Per-tick samples of the trotting part of a run (mission time >= 0), numpy arrays."""
@@ -62,6 +100,10 @@ class RunResult:
     wall: float  # s
     trace: Trace
     events: list = field(default_factory=list)
+    # when a run that did not complete ended, as its reason says it: "at t = 12.34 s" (mission
+    # time), or "during start-up, at robot time 0.51 s" (before mission time 0 there is none
+    # to give); "" for a completed run
+    when: str = ""
 
     @property
     def exit_code(self) -> int:
@@ -181,8 +223,19 @@ def fall_reason(state: RobotState, min_height: float, max_tilt: float) -> str:
     return ""
 
 
+def when(t: float, t_zero: float, t_trot0: float) -> str:
+    """Robot time ``t`` (s) as a stop or trip reports it: mission time once it has begun,
+    else which part of the start-up it fell in, in robot time."""
+    if t >= t_zero - 1e-9:
+        return f"at t = {t - t_zero:.2f} s"
+    part = "start-up" if t < t_trot0 - 1e-9 else "the lead-in"
+    return f"during {part}, at robot time {t:.2f} s"
+
+
 class _NoLog:
     """Stands in for a LogWriter when a run is not logged."""
+
+    error = ""
 
     def tick(self, *a) -> None:
         pass
@@ -193,9 +246,10 @@ class _NoLog:
 def run(mission: Mission, backend, **kw) -> RunResult:
     """Run a mission to its end, a fall, a safety trip or a stop request.
 
-    Every joint command goes through the safety layer. A stop request or a trip ends the
-    mission the way hardware needs it ended: damping until the layer is done (about 1 s), the
-    log recording why. Never raises for a fall. Keywords: commander, progress (a callable
+    Every joint command goes through the safety layer. A stop request, a trip or a log that
+    cannot be written any more (``log.error``) ends the mission the way hardware needs it
+    ended: damping until the layer is done (about 1 s), the log recording why (as far as it
+    still can). Never raises for a fall. Keywords: commander, progress (a callable
     of (t, total)), stop (a StopFlag), log (a LogWriter), safety (a SafetyConfig).
     """
     with gc_paused():  # a collection would stall the 500 Hz loop (see trotcli.nogc)
@@ -244,12 +298,14 @@ def _run(
         log.reference_path([(r[1], r[2], 0.0) for r in mission.reference.sample(0.1)])
     # a path needs a live pose: on hardware, a silent motion-capture stream is a fault
     watch_pose = mission.reference is not None and getattr(backend, "has_pose_stream", False)
-    status, reason = DONE, ""
+    status, reason, at = DONE, "", ""
     wall0 = time.perf_counter()
     state = backend.reset(commander.spawn_pose())
     event(0.0, "info", f"mission {mission.name} ({mission.kind}) starts: start-up", "start")
     for text in getattr(backend, "warnings", lambda: [])():
         event(0.0, "warning", text, "backend")
+    for text in getattr(mission, "warnings", None) or ():
+        event(0.0, "warning", text, "mission")
     zero = (0.0, 0.0, 0.0)
     every = max(1, int(round(0.1 / dt)))  # progress at 10 Hz of robot time
     mode = ""
@@ -314,17 +370,24 @@ def _run(
         if trotting and backend.name == "sim":
             why = fall_reason(state, robot.fall_height, robot.fall_tilt)
             if why:  # in simulation a fall ends the run at once: there is nothing to save
-                status, reason = FELL, f"the robot fell at t = {tm:.2f} s: {why}"
+                at = when(t, t_zero, t_trot0)
+                status, reason = FELL, f"the robot fell {at}: {why}"
                 event(t + dt, "error", reason, "fall")
                 break
         if watch_pose and trotting and backend.pose_age > POSE_TIMEOUT:
             guard.trip(t + dt, f"no pose for {backend.pose_age * 1e3:.0f} ms", kind="pose")
         if guard.tripped:
-            status, reason = TRIPPED, f"safety trip at t = {tm:.2f} s: {guard.fault.reason}"
+            at = when(t, t_zero, t_trot0)
+            status, reason = TRIPPED, f"safety trip {at}: {guard.fault.reason}"
             event(t + dt, "error", reason, "abort")
         elif stop:
-            status, reason = ABORTED, f"stopped at t = {tm:.2f} s: {stop.reason}"
+            at = when(t, t_zero, t_trot0)
+            status, reason = ABORTED, f"stopped {at}: {stop.reason}"
             event(t + dt, "warning", reason, "abort")
+        elif log.error:  # the disk is full, say: stop as for a signal, not with a traceback
+            at = when(t, t_zero, t_trot0)
+            status, reason = ABORTED, f"stopped {at}: {log.error}"
+            event(t + dt, "error", reason, "abort")
         else:
             continue
         ending = True
@@ -340,4 +403,4 @@ def _run(
     trace = Trace(np.array(ts, dtype=float), arr(us), arr(vs), arr(poses), arr(xs), arr(refs))
     t_reached = float(trace.t[-1]) if len(trace.t) else 0.0
     wall = time.perf_counter() - wall0
-    return RunResult(status, reason, t_reached, k * dt, wall, trace, events)
+    return RunResult(status, reason, t_reached, k * dt, wall, trace, events, at)

@@ -4,14 +4,19 @@
 to loopback, and behaves as the robot's motion-control board, as far as the protocol notes
 know it:
 
-* it receives 610-byte LowCmd frames (CRC checked; a bad frame is dropped and counted) and
-  remembers the newest sender;
+* it receives 610-byte LowCmd frames (CRC checked; a bad frame is dropped and counted) from
+  one client: the sender of the first valid frame, or the one ``client`` names. Datagrams
+  from any other address are foreign: dropped, counted, never answered (as
+  :class:`~trotcli.backends.udp.UdpBackend` treats datagrams not from the robot), so a
+  second controller on the machine cannot take the robot over or draw its replies away. A
+  client that has sent nothing valid for ``CLIENT_IDLE`` s is let go, so that the next run
+  (from a new port) is served;
 * it holds the newest command for one control period while PyBullet closes each motor's
   ``tau + Kp (q_des - q) + Kd (dq_des - dq)`` at every physics step
   (:class:`~trotcli.backends.pybullet_sim.PyBulletBackend`), paced to the wall clock at the
   control rate (500 Hz). Motor mode 0x0A is servo; any other mode (0x00 "stop") is no torque;
   q = PosStopF drops the position term and dq = VelStopF the velocity term;
-* after every period it replies to that sender with a 771-byte LowState: q, dq, tauEst (the
+* after every period it replies to the client with a 771-byte LowState: q, dq, tauEst (the
   torque applied), the IMU (quaternion, gyro, accelerometer, rpy), footForce (the contact
   normal force in N: the real unit is unknown) and tick (µs of simulated time);
 * before the first command it holds the robot limp and sends nothing. If commands stop, it
@@ -68,6 +73,24 @@ DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8007
 GRAVITY = 9.81  # m/s², as PyBulletBackend sets it
 _GARBAGE_MAX = 1400  # bytes, longest garbage datagram (one Ethernet frame's payload)
+CLIENT_IDLE = 1.0  # s without a valid command before the client is let go (unless pinned)
+
+
+def parse_client(text: str) -> tuple[str, int | None]:
+    """``"IP"`` or ``"IP:PORT"`` -> (IP, port or None): the one client to serve. The host
+    must be an IPv4 address or a name that resolves to one (datagrams carry addresses)."""
+    host, sep, port = text.rpartition(":")
+    if not sep:
+        host, port = text, ""
+    try:
+        ip = socket.getaddrinfo(host, None, socket.AF_INET, socket.SOCK_DGRAM)[0][4][0]
+    except (OSError, UnicodeError) as e:
+        raise ValueError(f"{text!r}: not an address ({e})") from None
+    if not port:
+        return ip, None
+    if not port.isdigit() or not 0 < int(port) < 65536:
+        raise ValueError(f"{text!r}: the port must be 1..65535")
+    return ip, int(port)
 
 
 def lowcmd_to_joint_command(cmd: LowCmd) -> JointCommand:
@@ -166,6 +189,8 @@ class Emulator:
     unless ``allow_non_loopback``. start: the spawn pose (x m, y m, yaw rad). pose_port: if
     given, publish the ground-truth trunk pose to 127.0.0.1:pose_port at pose_rate Hz.
     faults: :class:`Faults` (default none). seed: the spawn jitter's and the faults' RNG seed.
+    client: the only sender to serve, (IP, port) or (IP, None) for any port of that IP
+    (default: the sender of the first valid command; see the module docstring).
     """
 
     def __init__(
@@ -181,6 +206,7 @@ class Emulator:
         pose_port: int | None = None,
         pose_rate: float = 100.0,
         allow_non_loopback: bool = False,
+        client: tuple[str, int | None] | None = None,
     ) -> None:
         if not allow_non_loopback and not is_loopback(host):
             raise BackendError(
@@ -228,7 +254,9 @@ class Emulator:
         kinds = ("loss_in", "loss_out", "duplicate", "reorder", "corrupt", "garbage")
         self._rng = {k: random.Random(f"{seed}:{k}") for k in kinds}
         self._cmd = JointCommand.zero()
-        self.client: tuple[str, int] | None = None
+        self.pinned = client  # (ip, port or None): serve that sender only, for good
+        self.client: tuple[str, int] | None = None  # who is served now
+        self._t_client = 0.0  # when the client's last valid command came
         self._t_first_cmd: float | None = None
         self._inbound: list[tuple[float, int, bytes, tuple[str, int]]] = []  # delayed commands
         self._outbound: list[tuple[float, int, bytes, bool]] = []  # (due, n, data, is_reply)
@@ -257,7 +285,9 @@ class Emulator:
         self.poses = 0
         self.send_errors = 0
         self.silent = False
-        self.clients: set[tuple[str, int]] = set()
+        self.clients: set[tuple[str, int]] = set()  # every address served so far
+        self.foreign = 0  # datagrams from anyone else: dropped, never answered
+        self.foreign_senders: set[tuple[str, int]] = set()
 
     # -- life cycle ------------------------------------------------------------------------
     def start(self) -> Emulator:
@@ -277,8 +307,8 @@ class Emulator:
 
     def run_forever(self, duration: float | None = None) -> None:
         """Run in this thread until :meth:`request_stop` (a signal handler may call it) or
-        ``duration`` s of wall time."""
-        self._stop.clear()
+        ``duration`` s of wall time. A stop requested before the call stands: the loop does
+        not start."""
         self._loop(duration)
 
     def request_stop(self) -> None:
@@ -326,6 +356,8 @@ class Emulator:
             "poses": self.poses,
             "send_errors": self.send_errors,
             "clients": len(self.clients),
+            "foreign": self.foreign,
+            "foreign_senders": len(self.foreign_senders),
             "silent": self.silent,
             "sim_time": self._be.t,
         }
@@ -390,8 +422,20 @@ class Emulator:
     def _take_commands(self, now: float) -> None:
         """Decode the commands due by now; the newest valid one is applied."""
         q = self._inbound
+        client = self.client
+        if client is not None and self.pinned is None and now - self._t_client > CLIENT_IDLE:
+            client = None  # gone quiet: the next valid sender is served (a new run, say)
         while q and q[0][0] <= now:
             _, _, data, addr = heapq.heappop(q)
+            pin = self.pinned
+            if pin is not None:
+                ours = addr[0] == pin[0] and pin[1] in (None, addr[1])
+            else:
+                ours = client is None or addr == client
+            if not ours:
+                self.foreign += 1
+                self.foreign_senders.add(addr)
+                continue
             if len(data) != LOWCMD_SIZE:
                 self.bad_length += 1
                 continue
@@ -407,7 +451,8 @@ class Emulator:
                 continue
             self._cmd = lowcmd_to_joint_command(cmd)
             self.commands += 1
-            self.client = addr
+            client = self.client = addr
+            self._t_client = now
             self.clients.add(addr)
             if self._t_first_cmd is None:
                 self._t_first_cmd = now

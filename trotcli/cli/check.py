@@ -7,16 +7,17 @@ from pathlib import Path
 import click
 
 from trotcli.analysis.report import format_table
-from trotcli.check import check_all, default_out, junit_xml
+from trotcli.check import SharedStop, check_all, default_out, junit_xml
 from trotcli.cli.common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
+from trotcli.cli.run import END_MARGIN
+from trotcli.log.runlog import OutDirError, check_out_dir, log_bytes_needed
 from trotcli.mission import load_mission
+from trotcli.runner import mission_t_zero, restore_signals, stop_on_signals
 from trotcli.yamlfile import InputError
 
 
 @click.command("check")
-@click.argument(
-    "missions", nargs=-1, required=True, type=click.Path(dir_okay=False, path_type=Path)
-)
+@click.argument("missions", nargs=-1, required=True, type=click.Path(path_type=Path))
 @click.option(
     "--junit",
     type=click.Path(dir_okay=False, path_type=Path),
@@ -45,24 +46,24 @@ def check_cmd(
     Prints a pass/fail table. Exit 0 if every mission completes and meets every threshold,
     1 if any fails, 2 for bad input (checked for all missions before any runs).
     """
-    bad = 0
-    for p in missions:  # every file is checked before anything runs
-        try:
-            load_mission(p)
-        except InputError as exc:
-            click.echo(f"trot: error: {exc}", err=True)
-            bad += 1
-    if bad:
-        raise SystemExit(EXIT_BAD_INPUT)
-    out = out or default_out(Path("logs"))
+    stop = SharedStop()
+    # before anything opens, then for the rest of the process (trotcli.runner.stop_on_signals)
+    previous = stop_on_signals(stop)
+    try:
+        out = _prepare(missions, out)
+    except BaseException:
+        restore_signals(previous)  # nothing opened: bad input
+        raise
 
     def show(r) -> None:
         mark = "PASS" if r.passed else "FAIL"
+        why = f": {r.error}" if r.status != "done" and r.error else ""
         click.echo(
-            f"{mark}  {r.name}  ({r.status}, {len(r.checks)} thresholds, {r.wall:.1f} s)", err=True
+            f"{mark}  {r.name}  ({r.status}{why}, {len(r.checks)} thresholds, {r.wall:.1f} s)",
+            err=True,
         )
 
-    results = check_all([str(p) for p in missions], out, jobs, seed, on_result=show)
+    results = check_all([str(p) for p in missions], out, jobs, seed, on_result=show, stop=stop)
     rows = []
     for r in results:
         rows.append(
@@ -79,4 +80,29 @@ def check_cmd(
         junit.parent.mkdir(parents=True, exist_ok=True)
         junit.write_text(junit_xml(results))
         click.echo(f"junit: {junit}")
-    raise SystemExit(EXIT_OK if passed == len(results) else EXIT_FAILED)
+    if stop:
+        click.echo(f"trot: check stopped: {stop.reason}", err=True)
+    raise SystemExit(EXIT_OK if passed == len(results) and not stop else EXIT_FAILED)
+
+
+def _prepare(missions: tuple[Path, ...], out: Path | None) -> Path:
+    """Every mission loaded and the folder checked (room for every log) before any runs."""
+    bad = 0
+    need = 0
+    for p in missions:
+        try:
+            m = load_mission(p)
+        except InputError as exc:
+            click.echo(f"trot: error: {exc}", err=True)
+            bad += 1
+            continue
+        need += log_bytes_needed(mission_t_zero(m) + m.duration + END_MARGIN)
+    if bad:
+        raise SystemExit(EXIT_BAD_INPUT)
+    out = out or default_out(Path("logs"))
+    try:
+        check_out_dir(out, need)
+    except OutDirError as exc:
+        click.echo(f"trot: error: {exc}", err=True)
+        raise SystemExit(EXIT_BAD_INPUT) from None
+    return out

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import signal
 import warnings
 from pathlib import Path
 
@@ -11,10 +10,27 @@ import click
 
 from trotcli.analysis.summary import format_run_summary
 from trotcli.cli.common import EXIT_BAD_INPUT, EXIT_FAILED, Progress
-from trotcli.log.runlog import log_path, open_run_log
+from trotcli.log.runlog import (
+    OutDirError,
+    check_out_dir,
+    log_bytes_needed,
+    log_path,
+    open_run_log,
+)
 from trotcli.mission import load_mission
-from trotcli.runner import StopFlag, mission_t_zero, run
+from trotcli.runner import (
+    StopFlag,
+    ignore_signals_while_exiting,
+    mission_t_zero,
+    restore_signals,
+    run,
+    stop_on_signals,
+)
 from trotcli.safety import SafetyConfig
+
+# s of robot time a run may go on after the mission's end: damping down on hardware (3 s at
+# most, trotcli.runner), plus the ticks of a stop; counted in the space the log needs
+END_MARGIN = 5.0
 
 
 def _pose_source(spec: str, sender: str | None, robot):
@@ -42,7 +58,7 @@ def _pose_source(spec: str, sender: str | None, robot):
 
 
 @click.command("run")
-@click.argument("mission", type=click.Path(dir_okay=False, path_type=Path))
+@click.argument("mission", type=click.Path(path_type=Path))
 @click.option(
     "--backend",
     type=click.Choice(["sim", "udp"]),
@@ -138,78 +154,122 @@ def run_cmd(
     Exit code 0 when the mission completes, 1 when it fails (fell, tripped, stopped, or the
     robot does not answer), 2 for bad input.
     """
-    m = load_mission(mission)
-    if dry_run and hung:
-        raise click.UsageError("--dry-run and --hung exclude each other")
-    safety = SafetyConfig(
-        mode="dry_run" if dry_run else ("hung" if hung else "normal"),
-        power_level=power_level,
-        watchdog=watchdog_ms / 1000.0,
-    )
-    if backend == "sim":
-        from trotcli.backends.pybullet_sim import PyBulletBackend, SimError
-
-        try:
-            be = PyBulletBackend(m.robot, gui=gui, realtime=realtime, seed=seed)
-        except SimError as exc:
-            click.echo(f"trot: error: {exc}", err=True)
-            raise SystemExit(EXIT_BAD_INPUT) from None
-        where = "sim"
-    else:
-        from trotcli.backends.udp import BackendError, UdpBackend
-
-        pose = _pose_source(pose_source, pose_sender, m.robot)
-        try:
-            be = UdpBackend(
-                m.robot,
-                robot_addr=(robot_ip, robot_port),
-                local_addr=(local_ip, local_port),
-                pose=pose,
-                connect_timeout=connect_timeout,
-            )
-        except BackendError as exc:
-            click.echo(f"trot: error: {exc}", err=True)
-            raise SystemExit(EXIT_BAD_INPUT) from None
-        where = f"udp {robot_ip}:{robot_port}"
-        click.echo(
-            f"trot: commanding the A1 at {robot_ip}:{robot_port} "
-            f"({safety.mode} mode, power limit {safety.power_limit:g} W); Ctrl-C damps "
-            "it and stops",
-            err=True,
-        )
-    path = log_path(out, m.name)
-    click.echo(f"log: {path}", err=True)
-    log = open_run_log(
-        path,
-        m,
-        t_zero=mission_t_zero(m),
-        backend=backend,
-        seed=seed,
-        safety_mode=safety.mode,
-        robot_addr=f"{robot_ip}:{robot_port}" if backend == "udp" else "",
-    )
-    try:
-        result = run_logged(m, be, log, quiet=quiet, safety=safety)
-    except Exception as exc:
-        if type(exc).__name__ != "BackendError":
-            raise
-        click.echo(f"trot: error: {exc}", err=True)
-        raise SystemExit(EXIT_FAILED) from None
-    click.echo(format_run_summary(m, result, where))
-    click.echo(f"log: {path}")
-    if result.status != "done":
-        click.echo(f"trot: mission failed: {result.reason}", err=True)
-    raise SystemExit(result.exit_code)
-
-
-def run_logged(m, be, log, *, quiet: bool = True, label: str | None = None, safety=None):
-    """Run with Ctrl-C / SIGTERM ending the mission cleanly; the log is always finished,
-    with the backend's counters as a last event."""
     stop = StopFlag()
-    previous = {
-        s: signal.signal(s, lambda n, f: stop.set(signal.Signals(n).name))
-        for s in (signal.SIGINT, signal.SIGTERM)
-    }
+    # Before anything opens, and then for the rest of the process (see stop_on_signals); put
+    # back only if the verb ends before it has opened anything (bad input, say).
+    previous = stop_on_signals(stop)
+    try:
+        m = load_mission(mission)
+        if dry_run and hung:
+            raise click.UsageError("--dry-run and --hung exclude each other")
+        safety = SafetyConfig(
+            mode="dry_run" if dry_run else ("hung" if hung else "normal"),
+            power_level=power_level,
+            watchdog=watchdog_ms / 1000.0,
+        )
+        t_zero = mission_t_zero(m)
+        try:  # before the robot is commanded: the log must have somewhere to go
+            check_out_dir(out, log_bytes_needed(t_zero + m.duration + END_MARGIN))
+        except OutDirError as exc:
+            click.echo(f"trot: error: {exc}", err=True)
+            raise SystemExit(EXIT_BAD_INPUT) from None
+        _stopped_before_start(stop)
+    except BaseException:
+        restore_signals(previous)
+        raise
+    try:  # from here the process ends with this verb: no signal may kill its exit
+        if backend == "sim":
+            from trotcli.backends.pybullet_sim import PyBulletBackend, SimError
+
+            try:
+                be = PyBulletBackend(m.robot, gui=gui, realtime=realtime, seed=seed)
+            except SimError as exc:
+                click.echo(f"trot: error: {exc}", err=True)
+                raise SystemExit(EXIT_BAD_INPUT) from None
+            where = "sim"
+        else:
+            from trotcli.backends.udp import BackendError, UdpBackend
+
+            pose = _pose_source(pose_source, pose_sender, m.robot)
+            try:
+                be = UdpBackend(
+                    m.robot,
+                    robot_addr=(robot_ip, robot_port),
+                    local_addr=(local_ip, local_port),
+                    pose=pose,
+                    connect_timeout=connect_timeout,
+                )
+            except BackendError as exc:
+                click.echo(f"trot: error: {exc}", err=True)
+                raise SystemExit(EXIT_BAD_INPUT) from None
+            where = f"udp {robot_ip}:{robot_port}"
+            click.echo(
+                f"trot: commanding the A1 at {robot_ip}:{robot_port} "
+                f"({safety.mode} mode, power limit {safety.power_limit:g} W); Ctrl-C damps "
+                "it and stops",
+                err=True,
+            )
+        for text in getattr(m, "warnings", None) or ():
+            click.echo(f"trot: warning: {text}", err=True)
+        try:
+            _stopped_before_start(stop)
+            path = log_path(out, m.name)
+            log = open_run_log(
+                path,
+                m,
+                t_zero=t_zero,
+                backend=backend,
+                seed=seed,
+                safety_mode=safety.mode,
+                robot_addr=f"{robot_ip}:{robot_port}" if backend == "udp" else "",
+            )
+        except OSError as exc:  # the folder was fine a moment ago: full, or taken away
+            be.close()
+            click.echo(f"trot: error: --out {out}: cannot create the log: {exc}", err=True)
+            raise SystemExit(EXIT_BAD_INPUT) from None
+        except BaseException:
+            be.close()
+            raise
+        # from here on every way out goes through run_logged, which finishes the log
+        click.echo(f"log: {path}", err=True)
+        try:
+            result = run_logged(m, be, log, quiet=quiet, safety=safety, stop=stop)
+        except Exception as exc:
+            if type(exc).__name__ != "BackendError":
+                raise
+            click.echo(f"trot: error: {exc}", err=True)
+            raise SystemExit(EXIT_FAILED) from None
+        click.echo(format_run_summary(m, result, where))
+        click.echo(f"log: {path}")
+        if result.status != "done":
+            click.echo(f"trot: mission failed: {result.reason}", err=True)
+        elif log.error:  # the run completed, but its log could not be finished
+            click.echo(f"trot: error: {path}: {log.error}", err=True)
+            raise SystemExit(EXIT_FAILED)
+        raise SystemExit(result.exit_code)
+    finally:
+        ignore_signals_while_exiting()
+
+
+def _stopped_before_start(stop: StopFlag) -> None:
+    """A signal before the run began: nothing was commanded and no log written."""
+    if stop:
+        click.echo(f"trot: mission failed: stopped before it began: {stop.reason}", err=True)
+        raise SystemExit(EXIT_FAILED)
+
+
+def run_logged(m, be, log, *, quiet: bool = True, label: str | None = None, safety=None, stop=None):
+    """Run with Ctrl-C / SIGTERM ending the mission cleanly; the log is always finished,
+    with the backend's counters as a last event, and the backend closed.
+
+    ``stop``: a StopFlag the caller's signal handlers already set (see
+    ``trotcli.runner.stop_on_signals``); without it the handlers are installed here and put
+    back once the log is finished.
+    """
+    previous = None
+    if stop is None:
+        stop = StopFlag()
+        previous = stop_on_signals(stop)
     progress = Progress(label or m.name, enabled=None if not quiet else False)
     result = None
     try:
@@ -225,9 +285,11 @@ def run_logged(m, be, log, *, quiet: bool = True, label: str | None = None, safe
                 "backend_stats",
             )
         finally:
-            be.close()
-            for s, h in previous.items():
-                signal.signal(s, h)
-            reason = (result.reason or result.status) if result is not None else "crashed"
-            log.close(reason)
+            try:
+                be.close()
+            finally:
+                reason = (result.reason or result.status) if result is not None else "crashed"
+                log.close(reason)
+                if previous is not None:
+                    restore_signals(previous)
     return result

@@ -130,6 +130,14 @@ def _start(text: str | None) -> tuple[float, float, float] | None:
     default=None,
     help="Stop after this many s of wall time (for scripts).",
 )
+@click.option(
+    "--client",
+    "client_text",
+    default=None,
+    metavar="IP[:PORT]",
+    help="Serve only this sender [default: the sender of the first valid command; another "
+    "sender is foreign: dropped, counted, never answered].",
+)
 def sim_robot_cmd(
     host: str,
     allow_non_loopback: bool,
@@ -151,91 +159,118 @@ def sim_robot_cmd(
     start_text: str | None,
     mission_path: Path | None,
     duration: float | None,
+    client_text: str | None,
 ) -> None:
     """Emulate an A1 on the low-level UDP protocol (LowCmd in, LowState out, 500 Hz), backed by
     PyBullet, for `trot run --backend udp` without a robot.
 
     Listens on loopback only, unless --allow-non-loopback. Faults (--loss ... --silent-after)
-    are drawn from --seed. Stops on Ctrl-C, SIGTERM or after --duration; exit code 2 for bad
-    options or a port in use.
+    are drawn from --seed. Serves one client (the first to send a valid command, or
+    --client); a client silent for a second is let go, so the next run is served. Stops on
+    Ctrl-C, SIGTERM or after --duration; exit code 2 for bad options or a port in use.
     """
-    from trotcli.backends.udp import BackendError, is_loopback
+    # First of all: a signal while PyBullet loads must stop the emulator, not kill it. The
+    # handlers stay for the rest of the process (one put back could meet a second signal).
+    served: list = []  # the emulator, once there is one
+    stopping: list[int] = []
 
-    if not allow_non_loopback and not is_loopback(host):
-        raise _Fail(
-            f"--host {host}: not a loopback address. The emulator answers LowCmd like a real "
-            "A1, so a controller on that network could take it for the robot; pass "
-            "--allow-non-loopback if that is what you want"
-        )
-    for name, v in (
-        ("loss", loss),
-        ("loss-in", loss_in),
-        ("loss-out", loss_out),
-        ("duplicate", duplicate),
-        ("reorder", reorder),
-        ("corrupt", corrupt),
-        ("garbage", garbage),
-    ):
-        _fraction(name, v)
-    for name, v in (("delay-ms", delay_ms), ("silent-after", silent_after)):
-        if v is not None and not 0.0 <= v < 1e9:
-            raise _Fail(f"--{name} {v:g}: must be >= 0")
-    if duration is not None and not 0.0 < duration < 1e9:
-        raise _Fail(f"--duration {duration:g}: must be > 0 s")
-    start = _start(start_text)
-    if mission_path is not None:
-        if start is not None:
-            raise _Fail("--start and --mission exclude each other")
-        from trotcli.mission import load_mission
-        from trotcli.runner import make_commander
+    def on_signal(signum: int, frame: object) -> None:
+        stopping.append(signum)
+        for e in served:
+            e.request_stop()
+
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    from trotcli.backends.udp import BackendError, is_loopback
+    from trotcli.runner import ignore_signals_while_exiting, restore_signals
+
+    try:
+        if not allow_non_loopback and not is_loopback(host):
+            raise _Fail(
+                f"--host {host}: not a loopback address. The emulator answers LowCmd like a real "
+                "A1, so a controller on that network could take it for the robot; pass "
+                "--allow-non-loopback if that is what you want"
+            )
+        for name, v in (
+            ("loss", loss),
+            ("loss-in", loss_in),
+            ("loss-out", loss_out),
+            ("duplicate", duplicate),
+            ("reorder", reorder),
+            ("corrupt", corrupt),
+            ("garbage", garbage),
+        ):
+            _fraction(name, v)
+        for name, v in (("delay-ms", delay_ms), ("silent-after", silent_after)):
+            if v is not None and not 0.0 <= v < 1e9:
+                raise _Fail(f"--{name} {v:g}: must be >= 0")
+        if duration is not None and not 0.0 < duration < 1e9:
+            raise _Fail(f"--duration {duration:g}: must be > 0 s")
+        start = _start(start_text)
+        client = None
+        if client_text is not None:
+            from trotcli.backends.emulator import parse_client
+
+            try:
+                client = parse_client(client_text)
+            except ValueError as e:
+                raise _Fail(f"--client {e}") from None
+            if not allow_non_loopback and not is_loopback(client[0]):
+                raise _Fail(f"--client {client_text}: not a loopback address")
+        if mission_path is not None:
+            if start is not None:
+                raise _Fail("--start and --mission exclude each other")
+            from trotcli.mission import load_mission
+            from trotcli.runner import make_commander
+
+            try:
+                start = make_commander(load_mission(mission_path)).spawn_pose()
+            except InputError as e:
+                raise _Fail(str(e)) from None
+
+        from trotcli.backends.emulator import Emulator, Faults
+        from trotcli.robot import find_robot, load_robot, with_overrides
 
         try:
-            start = make_commander(load_mission(mission_path)).spawn_pose()
+            robot = with_overrides(load_robot(find_robot(robot_name)), None, None)
+        except FileNotFoundError:
+            raise _Fail(
+                f"--robot {robot_name}: no such robot (a name in robots/ or a YAML file)"
+            ) from None
         except InputError as e:
             raise _Fail(str(e)) from None
-
-    from trotcli.backends.emulator import Emulator, Faults
-    from trotcli.robot import find_robot, load_robot, with_overrides
-
-    try:
-        robot = with_overrides(load_robot(find_robot(robot_name)), None, None)
-    except FileNotFoundError:
-        raise _Fail(
-            f"--robot {robot_name}: no such robot (a name in robots/ or a YAML file)"
-        ) from None
-    except InputError as e:
-        raise _Fail(str(e)) from None
-    faults = Faults(
-        loss=loss,
-        loss_in=loss_in,
-        loss_out=loss_out,
-        delay_ms=delay_ms,
-        duplicate=duplicate,
-        reorder=reorder,
-        corrupt=corrupt,
-        garbage=garbage,
-        silent_after=silent_after,
-    )
-    try:
-        emu = Emulator(
-            robot,
-            host=host,
-            port=port,
-            gui=gui,
-            seed=seed,
-            start=start,
-            faults=faults,
-            pose_port=pose_port,
-            pose_rate=pose_rate,
-            allow_non_loopback=allow_non_loopback,
+        faults = Faults(
+            loss=loss,
+            loss_in=loss_in,
+            loss_out=loss_out,
+            delay_ms=delay_ms,
+            duplicate=duplicate,
+            reorder=reorder,
+            corrupt=corrupt,
+            garbage=garbage,
+            silent_after=silent_after,
         )
-    except BackendError as e:
-        raise _Fail(str(e)) from None
-
-    previous = {
-        s: signal.signal(s, lambda n, f: emu.request_stop())
-        for s in (signal.SIGINT, signal.SIGTERM)
-    }
+        try:
+            emu = Emulator(
+                robot,
+                host=host,
+                port=port,
+                gui=gui,
+                seed=seed,
+                start=start,
+                faults=faults,
+                pose_port=pose_port,
+                pose_rate=pose_rate,
+                allow_non_loopback=allow_non_loopback,
+                client=client,
+            )
+        except BackendError as e:
+            raise _Fail(str(e)) from None
+    except BaseException:  # nothing serves yet (bad options, a port in use): as it was
+        restore_signals(previous)
+        raise
+    served.append(emu)
+    if stopping:  # a signal came while the emulator was being made
+        emu.request_stop()
     try:
         h, p = emu.address
         x, y, yaw = start if start is not None else (0.0, 0.0, 0.0)
@@ -246,19 +281,24 @@ def sim_robot_cmd(
         if pose_port is not None:
             parts.append(f"pose stream -> 127.0.0.1:{pose_port} at {pose_rate:g} Hz")
         parts.append(f"faults: {faults.describe()}")
+        parts.append(
+            f"serving {client[0]}:{client[1] or 'any port'} only"
+            if client is not None
+            else "serving the first client"
+        )
         parts.append("Ctrl-C to stop" if duration is None else f"stopping after {duration:g} s")
         click.echo("; ".join(parts))
         sys.stdout.flush()
         emu.run_forever(duration)
     finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
         st = emu.stats()
         emu.close()
+        ignore_signals_while_exiting()
     bad = st["bad_length"] + st["bad_crc"] + st["bad_level"]
     click.echo(
         f"emulator stopped: {st['sim_time']:.1f} s simulated, {st['commands']} commands "
         f"({bad} bad, {st['lost_in']} lost), {st['replies']} replies ({st['lost_out']} lost), "
-        f"{st['overruns']} overruns",
+        f"{st['overruns']} overruns, {st['foreign']} foreign datagrams "
+        f"({st['foreign_senders']} senders)",
         err=True,
     )

@@ -72,10 +72,17 @@ class McapFile:
     """Write one MCAP file. Not thread-safe: call it from one thread (its worker is its own).
 
     Args:
-        path: file to create (overwritten).
+        path: file to create (overwritten, unless ``exclusive``).
         profile, library: the Header record's fields.
         level: zstd level (3 is the knee: higher levels cost 3x the time for < 1 % size).
         background: compress and write on a worker thread (False: on the caller's).
+        exclusive: create the file, or raise :class:`FileExistsError` (never two writers on
+            one file).
+
+    A write that fails (a full disk, a file-size limit) is reported once, as an
+    :class:`OSError` from the caller's next call; the file is cut back to the end of the last
+    record written whole, and nothing more is written, so what is there reads as a log cut
+    short (:attr:`failure` keeps the error).
     """
 
     def __init__(
@@ -86,15 +93,21 @@ class McapFile:
         library: str = "",
         level: int = 3,
         background: bool = True,
+        exclusive: bool = False,
     ) -> None:
         self.path = Path(path)
-        self._file = open(self.path, "wb")  # noqa: SIM115 - closed by finish()
+        # Unbuffered: every write reaches the OS whole or says how far it got, so a failed
+        # one can be cut back to a record boundary (a buffer would hide where it stopped).
+        # Records are written in few large writes (a chunk with its indexes is one).
+        self._file = open(self.path, "xb" if exclusive else "wb", buffering=0)  # noqa: SIM115
         # Used by whichever single thread writes (the worker, or the caller without one).
         self._cctx = zstandard.ZstdCompressor(level=level)
         self._pool = ThreadPoolExecutor(1, thread_name_prefix="mcap") if background else None
         self._pending: list[Future] = []
         self._lock = threading.Lock()  # guards _error
         self._error: BaseException | None = None
+        #: The write error that stopped this file, if one did (kept; see the class docstring).
+        self.failure: BaseException | None = None
         self._finished = False
         # Writer-thread state: file position and everything the summary needs.
         self._pos = 0
@@ -285,20 +298,36 @@ class McapFile:
             self._file.close()
         self._raise_pending()
 
+    def abandon(self) -> None:
+        """Close the file as it is, without a summary (the caller gives up on it)."""
+        self._finished = True
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+        self._file.close()
+
     def _submit(self, fn: Callable, *args: object) -> None:
         self._raise_pending()
         if self._pool is None:
-            fn(*args)
+            if self.failure is not None:
+                return
+            try:
+                fn(*args)
+            except OSError as e:
+                self.failure = e
+                raise OSError(f"{self.path}: writing the log failed: {e}") from e
             return
         self._pending = [f for f in self._pending if not f.done()]
         self._pending.append(self._pool.submit(self._guarded, fn, *args))
 
     def _guarded(self, fn: Callable, *args: object) -> None:
+        if self.failure is not None:
+            return  # the file stops at its last whole record
         try:
             fn(*args)
         except BaseException as e:  # reported to the caller at its next call
             with self._lock:
-                if self._error is None:
+                if self.failure is None:
+                    self.failure = e
                     self._error = e
 
     def _wait(self) -> None:
@@ -316,7 +345,20 @@ class McapFile:
     # -- writer side (the worker thread, or the caller's when not in background) -------------
 
     def _write(self, data: bytes) -> None:
-        self._file.write(data)
+        view = memoryview(data)
+        try:
+            while view:
+                n = self._file.write(view)
+                if n is None or n <= 0:  # never for a regular file; a pipe would loop here
+                    raise OSError(f"write returned {n}")
+                view = view[n:]
+        except BaseException:
+            try:  # a record written in part would read as garbage: cut it off
+                self._file.truncate(self._pos)
+                self._file.seek(self._pos)
+            except OSError:
+                pass
+            raise
         self._pos += len(data)
 
     def _write_indexed(self, record: bytes, name: str, attachment: tuple | None) -> None:

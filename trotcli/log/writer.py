@@ -47,8 +47,12 @@ TICK_SIZE = TICK.size
 class LogWriter:
     """One run's log. Not thread-safe: call it from the control loop only.
 
+    A write that fails once the log is open (a full disk, a file-size limit) does not raise:
+    the file keeps what was written whole (it reads as a log cut short), later calls write
+    nothing, and :attr:`error` says what failed, for the caller to end the run on.
+
     Args:
-        path: the .mcap file to create (overwritten).
+        path: the .mcap file to create (overwritten, unless ``exclusive``).
         robot: the robot description; its URDF is published for viewers.
         mission_path, mission_text: the mission file as given and as read, attached verbatim.
         config: the resolved robot + controller configuration, attached as JSON (values that
@@ -60,6 +64,7 @@ class LogWriter:
         flush_period: s of robot time between flushes to the OS: what a crash can lose.
         background: compress and write on a worker thread, so that the control loop never
             waits on zstd or the disk (False: everything on the caller's thread).
+        exclusive: create the file, or raise :class:`FileExistsError`.
     """
 
     def __init__(
@@ -75,8 +80,11 @@ class LogWriter:
         tf_rate: float = 100.0,
         flush_period: float = 1.0,
         background: bool = True,
+        exclusive: bool = False,
     ) -> None:
         self.path = Path(path)
+        #: What failed while writing ("": nothing). Read by the run loop every tick.
+        self.error = ""
         self.start_ns = time.time_ns() if start_ns is None else int(start_ns)
         self._tf_period = 1.0 / tf_rate
         self._flush_period = flush_period
@@ -92,8 +100,16 @@ class LogWriter:
             self.path,
             library=f"trot/{trotcli.__version__}; {LIBRARY_IDENTIFIER}",
             background=background,
+            exclusive=exclusive,
         )
         self._w = w
+        try:
+            self._start(w, robot, mission_path, mission_text, config, metadata, urdf_text)
+        except BaseException:
+            w.abandon()
+            raise
+
+    def _start(self, w: McapFile, robot, mission_path, mission_text, config, metadata, urdf_text):
         t0 = self.start_ns
         w.add_metadata(schemas.METADATA_NAME, self._metadata(robot, mission_path, metadata))
         w.add_attachment(
@@ -213,7 +229,10 @@ class LogWriter:
                 self._add(self._ch_tf, ns, self._tree.moving_message(ns, s.q, s.pos, s.quat))
             self._next_tf = self._tf_period * (math.floor((t + 1e-9) / self._tf_period) + 1)
         if t >= self._next_flush or t < self._next_flush - self._flush_period:
-            self._w.flush()
+            try:
+                self._w.flush()
+            except OSError as exc:
+                self._failed(exc)
             self._next_flush = self._flush_period * (math.floor(t / self._flush_period) + 1)
 
     def step(
@@ -281,13 +300,21 @@ class LogWriter:
         msg.timestamp.FromNanoseconds(ns)
         self._add(self._ch_events, ns, msg.SerializeToString())
         if level == "error":
-            self._w.flush(wait=True)
+            self.flush()
 
     def flush(self) -> None:
         """Write everything logged so far to the OS (not fsync: a process crash loses
         nothing flushed, a power loss may)."""
         if not self._closed:
-            self._w.flush(wait=True)
+            try:
+                self._w.flush(wait=True)
+            except OSError as exc:
+                self._failed(exc)
+
+    def _failed(self, exc: OSError) -> None:
+        if not self.error:
+            cause = exc.__cause__ if isinstance(exc.__cause__, OSError) else exc
+            self.error = f"writing the log failed: {cause.strerror or cause}"
 
     def close(self, reason: str) -> None:
         """Log a final event saying why the log ends, and finish the file (summary and
@@ -298,7 +325,10 @@ class LogWriter:
             self.event(self._t_last, "info", f"log closed: {reason}", kind="close")
         finally:
             self._closed = True
-            self._w.finish()
+            try:
+                self._w.finish()
+            except OSError as exc:
+                self._failed(exc)
 
     @property
     def closed(self) -> bool:
