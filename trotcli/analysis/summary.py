@@ -27,7 +27,8 @@ def format_run_summary(mission, result, backend: str) -> str:
     rtf = result.t_robot / result.wall if result.wall > 0 else float("nan")
     head = (
         f"mission {mission.name} ({mission.kind}, {mission.duration:.1f} s) on {backend}: "
-        f"{result.status} at t = {result.t_mission:.1f} s, {result.wall:.1f} s wall "
+        f"{result.status} {getattr(result, 'when', '') or f'at t = {result.t_mission:.1f} s'}, "
+        f"{result.wall:.1f} s wall "
         f"({rtf:.1f}x real time)"
     )
     if not len(result.trace.t):
