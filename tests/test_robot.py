@@ -89,6 +89,35 @@ def _write_bad(tmp_path, src, old, new):
         ("  kp: 50.0 ", "  kp: fifty ", "controller.kp", "must be a number"),
         ("  t_s: 0.2 ", "  t_ss: 0.2 ", "controller.t_ss", "unknown field"),
         ("  torque_limit: 33.5 ", "  torque_limit: 0 ", "joints.torque_limit", "> 0"),
+        ("{hip: 0.01, thigh", "{hip: -0.01, thigh", "joints.armature.hip", ">= 0"),
+        ("thigh: 2.0, calf: 2.0}", "thigh: 2.0, calf: lots}", "joints.damping.calf", "a number"),
+        (
+            "{hip: 0.2, thigh: 0.2, calf: 0.2}",
+            "{hip: 0.2, thigh: 0.2}",
+            "joints.frictionloss.calf",
+            "is required",
+        ),
+        (
+            "  frictionloss: {hip: 0.2",
+            "  friction_loss: {hip: 0.2",
+            "joints.friction_loss",
+            "did you mean",
+        ),
+        ("  rolling: 0.0005 ", "  rolling: 2 ", "foot_contact.rolling", "<= 1"),
+        (
+            "  solref: [0.005, 1.0] ",
+            "  solref: [0.0005, 1.0] ",
+            "foot_contact.solref",
+            "two physics steps",
+        ),
+        ("  solref: [0.005, 1.0] ", "  solref: [0.005] ", "foot_contact.solref", "list of 2"),
+        (
+            "  solimp: [0.9, 0.95, 0.001] ",
+            "  solimp: [0.9, 0.95, 0.5] ",
+            "foot_contact.solimp",
+            "width",
+        ),
+        ("  friction_ff: ", "  friction_ff: 1.5 #", "controller.friction_ff", "<= 1"),
     ],
 )
 def test_bad_robot_files_name_the_line_and_field(tmp_path, robot, old, new, field, needle):
@@ -102,3 +131,29 @@ def test_bad_robot_files_name_the_line_and_field(tmp_path, robot, old, new, fiel
     msg = str(exc.value)
     assert msg.startswith(f"{bad}:{line}: {field}: ")
     assert needle in msg
+
+
+def test_a_robot_file_without_foot_contact_names_the_section(tmp_path, robot):
+    from pathlib import Path
+
+    text = Path(robot.source).read_text()
+    cut = text.index("foot_contact:")
+    bad = tmp_path / "nofoot.yaml"
+    bad.write_text(text[:cut])
+    with pytest.raises(InputError) as exc:
+        load_robot(bad)
+    assert str(exc.value).startswith(f"{bad}:") and "foot_contact: is required" in str(exc.value)
+
+
+def test_the_new_fields_survive_a_logs_config(robot):
+    import dataclasses
+    import json
+
+    from trotcli.robot import robot_from_dict
+
+    d = json.loads(json.dumps(dataclasses.asdict(robot)))
+    assert robot_from_dict(d) == robot
+    old = {k: v for k, v in d.items() if k not in ("joint_dynamics", "foot_contact")}
+    old["controller"] = {k: v for k, v in d["controller"].items() if k != "friction_ff"}
+    back = robot_from_dict(old)  # a log written before the fields existed
+    assert back.joint_dynamics is None and back.controller.friction_ff == 0.0
