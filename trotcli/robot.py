@@ -10,7 +10,7 @@ import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
-from trotcli.yamlfile import InputError, Section, read_yaml
+from trotcli.yamlfile import InputError, Section, brief, finite, read_yaml
 
 
 def resolve_urdf(urdf: str) -> Path:
@@ -194,8 +194,10 @@ def load_robot(path: str | Path) -> Robot:
     name = top.string("name")
     urdf = top.string("urdf")
     legs_order = top.raw("legs")
-    if list(legs_order) != list(LEG_NAMES):
-        raise top.error("legs", f"must be {list(LEG_NAMES)} (Unitree's order), got {legs_order}")
+    if not isinstance(legs_order, list) or list(legs_order) != list(LEG_NAMES):
+        raise top.error(
+            "legs", f"must be {list(LEG_NAMES)} (Unitree's order), got {brief(legs_order)}"
+        )
 
     geo = top.section("geometry")
     hips = geo.section("hip")
@@ -222,12 +224,14 @@ def load_robot(path: str | Path) -> Robot:
             ok = (
                 isinstance(v, list)
                 and len(v) == 2
-                and isinstance(v[0], int | float)
+                and finite(v[0])
+                and v[0] >= 0
                 and isinstance(v[1], list)
                 and len(v[1]) == 3
+                and all(finite(c) for c in v[1])
             )
             if not ok:
-                raise ls.error(link_name, "must be [mass, [x, y, z]] (kg, m)")
+                raise ls.error(link_name, f"must be [mass, [x, y, z]] (kg, m), got {brief(v)}")
             links.append(Link(float(v[0]), tuple(float(c) for c in v[1])))
         ls.done()
         legs.append(Leg(leg_name, i, side, hip, side * hip_offset, l1, l2, tuple(links)))
@@ -340,9 +344,9 @@ def parse_sim(sec: Section, base: SimConfig | None) -> SimConfig:
         physics_rate=get("physics_rate", lo=100.0, hi=10000.0, unit="Hz"),
         friction=get("friction", positive=True, hi=5.0),
         solver_iterations=sec.integer(
-            "solver_iterations", base.solver_iterations if base else ..., lo=1
+            "solver_iterations", base.solver_iterations if base else ..., lo=1, hi=1000
         ),
-        start_height=get("start_height", positive=True, unit="m"),
+        start_height=get("start_height", positive=True, hi=1.0, unit="m"),
         start_q=sec.vector("start_q", 3, base.start_q if base else ..., unit="rad"),
         start_noise=get("start_noise", lo=0.0, hi=0.2, unit="rad"),
     )
