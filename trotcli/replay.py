@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from trotcli.control.types import JointCommand
-from trotcli.log import read_log
+from trotcli.log import LogError, read_log
 from trotcli.log.runlog import log_path, open_run_log
 from trotcli.log.schemas import TICK
 from trotcli.mission.load import mission_from_text
@@ -24,20 +24,45 @@ class Comparison:
     compared: int  # ticks compared
     lengths: tuple[int, int]
     first: tuple[float, str, float] | None  # (t, field, largest difference there)
+    #: recorded ticks the replay has no tick for (at the same robot time): none unless the
+    #: replay ended early
+    unmatched: int = 0
+    partial: bool = False  # the recording is only part of the run (cut short or damaged)
 
 
 def _mission_of(d):
-    robot = robot_from_dict(d.config["robot"])
+    robot_cfg = d.config.get("robot")
+    if not isinstance(robot_cfg, dict) or not d.mission_text:
+        what = "robot configuration" if not isinstance(robot_cfg, dict) else "mission file"
+        raise LogError(f"{d.path}: the log holds no {what} (its attachment is missing or "
+                       "damaged): nothing to replay")  # fmt: skip
+    try:
+        robot = robot_from_dict(robot_cfg)
+    except (TypeError, ValueError, KeyError) as e:
+        raise LogError(f"{d.path}: the logged robot configuration is unusable: {e}") from None
     return mission_from_text(d.mission_text, d.mission_name or "mission.yaml", robot)
 
 
-def compare_ticks(a, b) -> Comparison:
-    """Are two logs' tick streams (state and command, every field) exactly equal?"""
-    n = min(len(a.t), len(b.t))
+def compare_ticks(a, b, partial: bool = False) -> Comparison:
+    """Are two logs' tick streams (state and command, every field) exactly equal?
+
+    Ticks are paired by robot time, so a recording with a gap (a damaged chunk skipped) or
+    cut short is compared over the ticks it has; with ``partial`` (the recording is known to
+    be only part of the run) a longer replay is no difference.
+    """
+    if len(b.t):
+        idx = np.minimum(np.searchsorted(b.t, a.t), len(b.t) - 1)
+        hit = b.t[idx] == a.t
+    else:
+        idx = np.zeros(0, dtype=np.intp)
+        hit = np.zeros(len(a.t), dtype=bool)
+    ia = np.flatnonzero(hit)
+    ib = idx[hit]
+    n = len(ia)
     first = None
     worst_k = n
     for f in TICK.fields:
-        x, y = getattr(a, f.name)[:n], getattr(b, f.name)[:n]
+        x, y = getattr(a, f.name)[ia], getattr(b, f.name)[ib]
         x2 = x.reshape(n, -1).astype(float)
         y2 = y.reshape(n, -1).astype(float)
         same = (x2 == y2) | (np.isnan(x2) & np.isnan(y2))
@@ -45,9 +70,11 @@ def compare_ticks(a, b) -> Comparison:
         if len(bad) and bad[0] < worst_k:
             k = int(bad[0])
             worst_k = k
-            first = (float(a.t[k]), f.name, float(np.nanmax(np.abs(x2[k] - y2[k]))))
-    identical = first is None and len(a.t) == len(b.t)
-    return Comparison(identical, n, (len(a.t), len(b.t)), first)
+            first = (float(a.t[ia[k]]), f.name, float(np.nanmax(np.abs(x2[k] - y2[k]))))
+    unmatched = len(a.t) - n
+    same_length = len(a.t) == len(b.t) or (partial and len(b.t) >= len(a.t))
+    identical = first is None and unmatched == 0 and same_length and n > 0
+    return Comparison(identical, n, (len(a.t), len(b.t)), first, unmatched, partial)
 
 
 def replay_mission(src: Path, out_dir: Path) -> tuple[Path, Comparison, str]:
@@ -70,11 +97,23 @@ def replay_mission(src: Path, out_dir: Path) -> tuple[Path, Comparison, str]:
         res = simulate(m, seed=seed, log=log)
     finally:
         log.close(res.reason or res.status if res is not None else "crashed")
-    return dst, compare_ticks(d.ticks, read_log(dst).ticks), res.status
+    partial = d.cut_short or d.corrupt
+    return dst, compare_ticks(d.ticks, read_log(dst).ticks, partial), res.status
+
+
+def commands_before_gap(t: np.ndarray) -> int:
+    """How many ticks come before the first gap in ``t`` (a damaged chunk left out): an
+    open-loop replay cannot step over missing commands."""
+    if len(t) < 3:
+        return len(t)
+    dt = np.diff(t)
+    gap = np.flatnonzero(dt > 1.5 * float(np.median(dt)))
+    return int(gap[0]) + 1 if len(gap) else len(t)
 
 
 def replay_commands(src: Path, out_dir: Path) -> Path:
-    """Drive the simulator open-loop with the logged joint commands, from the logged start.
+    """Drive the simulator open-loop with the logged joint commands, from the logged start,
+    up to the end of the recording or its first gap.
 
     The new log has the original's mission, reference and command stream, so `trot analyze`
     compares the two directly.
@@ -86,6 +125,7 @@ def replay_commands(src: Path, out_dir: Path) -> Path:
     tk = d.ticks
     if len(tk) == 0:
         raise ValueError(f"{src}: no ticks to replay")
+    n = commands_before_gap(tk.t)
     seed = int(d.metadata.get("seed") or 0)
     dst = log_path(out_dir, f"{m.name}-commands")
     be = PyBulletBackend(m.robot, seed=seed)
@@ -98,7 +138,7 @@ def replay_commands(src: Path, out_dir: Path) -> Path:
     )
     log.event(0.0, "info", f"open-loop replay of the commands in {src}", "start")
     try:
-        for i in range(len(tk)):
+        for i in range(n):
             cmd = JointCommand(
                 tk.q_ref[i].tolist(),
                 tk.dq_ref[i].tolist(),
@@ -110,7 +150,11 @@ def replay_commands(src: Path, out_dir: Path) -> Path:
             t = float(tk.t[i])
             log.tick(t, state, cmd, tuple(tk.u[i]), tuple(tk.track_ref[i]))
             state = be.step(cmd)
-        log.event(float(tk.t[-1]), "info", "replayed every recorded command", "end")
+        if n == len(tk):
+            log.event(float(tk.t[-1]), "info", "replayed every recorded command", "end")
+        else:
+            log.event(float(tk.t[n - 1]), "warning", f"replayed the commands up to t = "
+                      f"{tk.t[n - 1]:.3f} s: the recording has a gap after it", "end")  # fmt: skip
     finally:
         be.close()
         log.close("replay done")

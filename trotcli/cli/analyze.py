@@ -96,7 +96,8 @@ def analyze_cmd(
                 else ""
             )
             if d.corrupt:
-                trunc += f" (damaged: read in part, {len(d.problems)} problems on stderr)"
+                n = len(d.problems)
+                trunc += f" (damaged: read in part, {n} problem{'s' if n > 1 else ''} on stderr)"
             click.echo(
                 f"{p}: mission {name}, {d.metadata.get('backend', '?')}, {m['status']}, "
                 f"{m['mission_time']:.1f} s of {rd.duration:.1f} s{trunc}"

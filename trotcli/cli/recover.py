@@ -37,12 +37,15 @@ def recover_cmd(log: Path, out: Path | None) -> None:
         click.echo(f"trot: warning: {log}: {line}", err=True)
     if r.truncated:
         at = f", t = {r.cut_at:.3f} s" if r.cut_at is not None else ""
-        how = f"the source was cut short at byte {r.cut_at_byte}{at} ({r.problem})"
+        how = f"the source was cut short at byte {r.cut_at_byte}{at}"
+        if "cut short" not in r.problem:
+            how += f" ({r.problem})"
     else:
         how = "the source's footer was intact"
     if r.damage:
         lost = f"{r.lost_messages}{' or more' if r.unknown_loss else ''} messages lost"
-        how += f"; it was damaged in {len(r.damage)} places ({lost}, see above)"
+        n = len(r.damage)
+        how += f"; it was damaged in {n} place{'s' if n > 1 else ''} ({lost}, see above)"
     elif not r.truncated:
         how = "the source was complete"
     if r.unverified:

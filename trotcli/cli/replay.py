@@ -37,27 +37,44 @@ def replay_cmd(log: Path, commands: bool, out: Path) -> None:
     driven by the recorded command stream (e.g. of a hardware run) and compares the two.
     """
     try:
+        src = read_log(log)
+        for line in src.problems:
+            click.echo(f"trot: warning: {log}: {line}", err=True)
         if commands:
             dst = replay_commands(log, out)
         else:
             dst, cmp, status = replay_mission(log, out)
-    except (LogError, InputError, ValueError, KeyError) as exc:
-        click.echo(f"trot: error: {log}: cannot replay: {exc}", err=True)
+    except (LogError, InputError, ValueError, KeyError, TypeError) as exc:
+        text = str(exc)
+        click.echo(f"trot: error: {text if text.startswith(str(log)) else f'{log}: {text}'}"
+                   f"{'' if 'replay' in text else ' (cannot replay)'}", err=True)  # fmt: skip
         raise SystemExit(EXIT_BAD_INPUT) from None
     click.echo(f"new log: {dst}")
     if commands:
         rows = [(p.name, compute(run_data(read_log(p)))) for p in (log, dst)]
         click.echo(comparison_table(rows))
         return
+    part = ""
+    if cmp.partial:
+        why = []
+        if src.cut_short:
+            at = f" at t = {src.cut_at:.3f} s" if src.cut_at is not None else ""
+            why.append(f"cut short{at}")
+        if src.corrupt:
+            n = len(src.problems)
+            why.append(f"damaged in {n} place{'s' if n > 1 else ''}")
+        part = f" (the log is {' and '.join(why)}: only the ticks it has were compared)"
     if cmp.identical:
         click.echo(
             f"reproduced exactly: {cmp.compared} ticks, every state and command field "
-            f"identical (run {status})"
+            f"identical (run {status}){part}"
         )
         return
     msg = f"NOT reproduced: {cmp.lengths[0]} recorded ticks, {cmp.lengths[1]} replayed"
+    if cmp.unmatched:
+        msg += f", {cmp.unmatched} recorded ticks with no replayed tick at their time"
     if cmp.first is not None:
         t, field, diff = cmp.first
         msg += f"; first difference at t = {t:.3f} s in {field} (by {diff:.3g})"
-    click.echo(msg)
+    click.echo(msg + part)
     raise SystemExit(EXIT_FAILED)
