@@ -164,3 +164,14 @@ def test_gui_without_a_display_is_one_line(robot, monkeypatch):
     monkeypatch.delenv("DISPLAY", raising=False)
     with pytest.raises(SimError, match="^--gui needs a display"):
         MujocoBackend(robot, gui=True)
+
+
+def test_foot_forces_carry_the_robots_weight_standing(mj_robot, stream):
+    be = MujocoBackend(mj_robot)
+    be.reset()
+    for c in stream[:880]:  # stood up, holding: the trot starts at tick 900
+        be.step(c)
+    f = be.foot_forces()
+    be.close()
+    assert all(x > 10.0 for x in f)
+    assert sum(f) == pytest.approx(mj_robot.mass * 9.81, rel=0.03)

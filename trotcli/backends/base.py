@@ -63,3 +63,13 @@ class Backend(Protocol):
     def close(self) -> None:
         """Release the engine or the socket; safe to call twice."""
         ...
+
+
+@runtime_checkable
+class SimBackend(Backend, Protocol):
+    """A simulator: a backend that also knows the ground's force on each foot (what the A1's
+    foot sensors read, for the emulator behind ``trot sim-robot``)."""
+
+    def foot_forces(self) -> list[float]:
+        """Normal force (N) of the ground on each foot, legs in Unitree's order."""
+        ...

@@ -24,6 +24,7 @@ import time
 from math import cos, sin, sqrt
 
 import mujoco
+import numpy as np
 
 from trotcli.control.types import JointCommand, RobotState
 from trotcli.robot import JOINT_NAMES, LEG_NAMES, Robot, resolve_urdf
@@ -161,6 +162,7 @@ class MujocoBackend:
         }
         self._floor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "floor")
         self._bias = m.actuator_biasprm
+        self._f6 = np.zeros(6)
         self._viewer = None
         if gui:
             try:
@@ -256,6 +258,19 @@ class MujocoBackend:
             contact=tuple(contact),
             omega_world=ow,
         )
+
+    def foot_forces(self) -> list[float]:
+        """Normal force (N) of the floor on each foot, legs in Unitree's order (the emulator's
+        footForce)."""
+        d, m = self.d, self.m
+        force = [0.0] * 4
+        f6 = self._f6
+        for k, (g1, g2) in enumerate(d.contact.geom[: d.ncon].tolist()):
+            leg = self._feet.get(g2 if g1 == self._floor else (g1 if g2 == self._floor else -1))
+            if leg is not None:
+                mujoco.mj_contactForce(m, d, k, f6)
+                force[leg] += float(f6[0])  # the contact frame's normal component
+        return force
 
     def warnings(self) -> list[str]:
         return []

@@ -233,6 +233,16 @@ class PyBulletBackend:
     def stats(self) -> dict:
         return {"physics_steps": self._k}
 
+    def foot_forces(self) -> list[float]:
+        """Normal force (N) of the plane on each foot, legs in Unitree's order (the emulator's
+        footForce)."""
+        force = [0.0] * 4
+        for c in pybullet.getContactPoints(self.body, self.plane, -2, -2, self._cid):
+            leg = self._toe_leg.get(c[3])
+            if leg is not None:
+                force[leg] += c[9]
+        return force
+
     def warnings(self) -> list[str]:
         return []
 
