@@ -12,6 +12,11 @@ from typing import Any, Protocol, runtime_checkable
 from trotcli.control.types import JointCommand, RobotState
 
 
+class SimError(RuntimeError):
+    """A simulator cannot start: no display for --gui, a model that does not load (one line,
+    for the user). Every engine raises this one class."""
+
+
 @runtime_checkable
 class Backend(Protocol):
     """Where joint commands go and robot state comes from, one control period at a time.

@@ -26,14 +26,11 @@ from math import cos, sin, sqrt
 import mujoco
 import numpy as np
 
+from trotcli.backends.base import SimError
 from trotcli.control.types import JointCommand, RobotState
 from trotcli.robot import JOINT_NAMES, LEG_NAMES, Robot, resolve_urdf
 
 _URDF_JOINT = {"hip": "hip_joint", "thigh": "upper_joint", "calf": "lower_joint"}
-
-
-class SimError(RuntimeError):
-    """The simulator cannot start (one line, for the user)."""
 
 
 def _one_line(exc: BaseException) -> str:

@@ -44,15 +44,11 @@ with _quiet_native_output():  # the module prints its build time when imported
 import pybullet_data  # noqa: E402
 from pybullet_utils.bullet_client import BulletClient  # noqa: E402
 
+from trotcli.backends.base import SimError  # noqa: E402  (every engine's; importable from here)
 from trotcli.backends.merged_urdf import merged_urdf  # noqa: E402
 from trotcli.control.types import JointCommand, RobotState  # noqa: E402
 from trotcli.geometry import quat_rotate  # noqa: E402
 from trotcli.robot import JOINT_NAMES, LEG_NAMES, Robot, resolve_urdf  # noqa: E402
-
-
-class SimError(RuntimeError):
-    """The simulator cannot start (one line, for the user)."""
-
 
 _URDF_JOINT = {"hip": "hip_joint", "thigh": "upper_joint", "calf": "lower_joint"}
 
