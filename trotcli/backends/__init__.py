@@ -39,9 +39,12 @@ def engine_overrides(engine: str) -> dict[str, float]:
     return dict(engine_class(engine).controller_overrides)
 
 
-def engine_robot(robot: Robot, engine: str) -> Robot:
+def engine_robot(robot: Robot, engine: str | None) -> Robot:
     """``robot`` with the engine's controller overrides applied: call it on the robot file's
-    robot, before a mission's own ``controller:`` overrides (which win)."""
+    robot, before a mission's own ``controller:`` overrides (which win). ``None``: a robot,
+    not a simulator, whose own controller block applies."""
+    if not engine:
+        return robot
     over = engine_overrides(engine)
     if not over:
         return robot
