@@ -10,7 +10,7 @@ import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
-from trotcli.yamlfile import InputError, Section, brief, finite, read_yaml
+from trotcli.yamlfile import InputError, Section, as_number, brief, finite, read_yaml
 
 
 def resolve_urdf(urdf: str) -> Path:
@@ -225,14 +225,14 @@ def load_robot(path: str | Path) -> Robot:
                 isinstance(v, list)
                 and len(v) == 2
                 and finite(v[0])
-                and v[0] >= 0
+                and as_number(v[0]) >= 0
                 and isinstance(v[1], list)
                 and len(v[1]) == 3
                 and all(finite(c) for c in v[1])
             )
             if not ok:
                 raise ls.error(link_name, f"must be [mass, [x, y, z]] (kg, m), got {brief(v)}")
-            links.append(Link(float(v[0]), tuple(float(c) for c in v[1])))
+            links.append(Link(as_number(v[0]), tuple(as_number(c) for c in v[1])))
         ls.done()
         legs.append(Leg(leg_name, i, side, hip, side * hip_offset, l1, l2, tuple(links)))
     hips.done()
