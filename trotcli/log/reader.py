@@ -326,6 +326,12 @@ def read_log(path: str | Path, *, fields: Iterable[str] | None = None) -> LogDat
         path, path_msgs, topic_schema.get(schemas.TOPIC_PATH), problems
     )
 
+    if recovery.get("damaged_parts", "0") not in ("", "0"):
+        problems.append(
+            f"recovered from a damaged source ({recovery.get('source', '?')}): "
+            f"{recovery['damaged_parts']} damaged parts, "
+            f"{recovery.get('lost_messages', '?')} messages lost"
+        )
     cut_short = scanner.truncated or recovery.get("cut_short") == "true"
     cut_at: float | None = None
     if scanner.truncated and last_log_time:

@@ -301,6 +301,14 @@ class Scanner:
             if len(body) < length:
                 self._cut(pos, f"the file ends inside a record at byte {pos} (cut short)")
                 break
+            if opcode in _PARSED and not self._next_ok(f, pos + 9 + length, size):
+                # a grown length field: the contents still say where the record ends
+                used = _used(opcode, body)
+                if used is not None and used < length and self._next_ok(f, pos + 9 + used, size):
+                    self._damage(pos, _name(opcode), f"its length field says {length} bytes, "
+                                 f"its contents {used}", "read by its contents", 0)  # fmt: skip
+                    body, length = body[:used], used
+            f.seek(pos + 9 + length)  # _next_ok moved it
             if opcode == Opcode.FOOTER:
                 self._footer(pos, body)
                 break
@@ -326,6 +334,8 @@ class Scanner:
                         else:
                             yield from check_channel(r, pos)
                 elif opcode == Opcode.MESSAGE:
+                    if self.is_trot:  # most likely another record with a flipped opcode
+                        raise _Bad("a message outside any chunk, which trot never writes")
                     if length < 22:
                         raise _Bad(f"a {length}-byte message record")
                     yield from message(RawMessage(*_MESSAGE.unpack_from(body), body[22:]), pos)
@@ -353,7 +363,7 @@ class Scanner:
                     start, end = _chunk_times(body)
                 elif opcode == Opcode.ATTACHMENT:
                     what = f"attachment {_attachment_name(body)}"
-                elif opcode == Opcode.MESSAGE:
+                elif opcode == Opcode.MESSAGE and not self.is_trot:
                     n = 1
                 lost = "skipped" if n <= 0 else f"its {n} messages skipped"
                 self._skip(f, pos, what, e.how, length, size, lost, n, start, end)
@@ -582,6 +592,16 @@ def _name(opcode: int) -> str:
 def _why(e: BaseException) -> str:
     text = str(e).splitlines()[0] if str(e) else ""
     return f"{type(e).__name__}: {text[:120]}" if text else type(e).__name__
+
+
+def _used(opcode: int, body: bytes) -> int | None:
+    """How many bytes of ``body`` a record of ``opcode`` reads; None if it does not parse."""
+    stream = ReadDataStream(BytesIO(body))
+    try:
+        _PARSED[opcode].read(stream)
+    except _ERRORS:
+        return None
+    return stream.count
 
 
 def _parse(cls: type, body: bytes):
