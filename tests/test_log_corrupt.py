@@ -200,8 +200,8 @@ def test_a_recovered_log_says_it_was_cut_short_and_how_it_ended(run_log, tmp_pat
     data = run_log.read_bytes()
     short = tmp_path / "short.mcap"
     short.write_bytes(data[: int(len(data) * 0.85)])
-    r = cli("recover", str(short), "-o", str(tmp_path / "rec.mcap"))
-    assert r.exit_code == 0
+    rec = cli("recover", str(short), "-o", str(tmp_path / "rec.mcap"))
+    assert rec.exit_code == 0
     for log in (short, tmp_path / "rec.mcap"):
         r = cli("analyze", str(log), "--json", str(tmp_path / "a.json"))
         assert r.exit_code == 0
@@ -212,7 +212,7 @@ def test_a_recovered_log_says_it_was_cut_short_and_how_it_ended(run_log, tmp_pat
     d = read_log(tmp_path / "rec.mcap")
     assert d.cut_short and not d.truncated and d.cut_at == pytest.approx(read_log(short).cut_at)
     assert d.events[-1].kind == "cut_short"
-    assert "cut short at byte" in r.stdout
+    assert "cut short at byte" in rec.stdout
 
 
 def test_replay_of_a_cut_short_log_compares_the_ticks_it_has(run_log, tmp_path):
