@@ -156,8 +156,11 @@ def find_robot(name: str, near: Path | None = None) -> Path:
             ]
         candidates += [Path("robots") / f"{name}.yaml", REPO_ROBOTS / f"{name}.yaml"]
     for c in candidates:
-        if c.is_file():
-            return c
+        try:
+            if c.is_file():
+                return c
+        except OSError:  # a name too long for the file system names no file
+            continue
     raise FileNotFoundError(name)
 
 
