@@ -297,7 +297,8 @@ def _run_and_signal(tmp_path: Path, delays: list[float], sig=signal.SIGINT):
 
 
 @pytest.mark.parametrize(
-    "sig,delay", [(signal.SIGINT, 0.0), (signal.SIGTERM, 0.0), (signal.SIGTERM, 0.02)]
+    "sig,delay",
+    [(signal.SIGINT, 0.0), (signal.SIGTERM, 0.0), (signal.SIGTERM, 0.02), (signal.SIGHUP, 0.01)],
 )
 def test_a_signal_just_after_the_log_is_named_is_a_clean_stop(tmp_path, sig, delay):
     code, out, err, log = _run_and_signal(tmp_path, [delay], sig)

@@ -19,6 +19,7 @@ from trotcli.mission import load_mission
 from trotcli.mission.expect import Expectation
 from trotcli.runner import StopFlag, mission_t_zero, stop_on_signals
 from trotcli.simulate import simulate
+from trotcli.yamlfile import InputError
 
 
 @dataclass
@@ -76,8 +77,11 @@ def check_one(path: str, out_dir: str, seed: int = 0, stop: StopFlag | None = No
     m = load_mission(path)
     if stop:
         return CheckResult(path, m.name, "aborted", "", 0.0, error=f"not run: {stop.reason}")
-    lp = log_path(Path(out_dir), m.name)
-    log = open_run_log(lp, m, t_zero=mission_t_zero(m), backend="sim", seed=seed, check="1")
+    try:
+        lp = log_path(Path(out_dir), m.name)
+        log = open_run_log(lp, m, t_zero=mission_t_zero(m), backend="sim", seed=seed, check="1")
+    except (OSError, InputError) as exc:  # the folder filled up or went away since the check
+        return CheckResult(path, m.name, "error", "", 0.0, error=f"cannot create the log: {exc}")
     res = None
     try:
         res = simulate(m, seed=seed, log=log, stop=stop)

@@ -15,6 +15,7 @@ from math import atan2, cos, nan, sin
 
 import numpy as np
 
+from trotcli.backends.base import Backend
 from trotcli.control.controller import Controller
 from trotcli.control.types import RobotState
 from trotcli.geometry import rpy, yaw_of
@@ -42,13 +43,14 @@ class StopFlag:
         return bool(self.reason)
 
 
-STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+# SIGHUP too: a field laptop's SSH session that drops must damp the robot, not orphan it
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 def stop_on_signals(stop: StopFlag) -> dict:
-    """From now on SIGINT and SIGTERM only set ``stop`` (with the signal's name): the run in
-    progress, or the next one, ends the way a stop does. Returns the handlers replaced, for
-    :func:`restore_signals`.
+    """From now on the stop signals (SIGINT, SIGTERM, SIGHUP) only set ``stop`` (with the
+    signal's name): the run in progress, or the next one, ends the way a stop does. Returns
+    the handlers replaced, for :func:`restore_signals`.
 
     A verb installs this before it opens anything (a backend, a log) and keeps it until it
     exits: a signal arriving before the handler, or after the default one is back, kills the
@@ -69,7 +71,7 @@ def restore_signals(previous: dict) -> None:
 
 
 def ignore_signals_while_exiting() -> None:
-    """For a verb that is done and about to exit: SIGINT and SIGTERM are ignored from here.
+    """For a verb that is done and about to exit: the stop signals are ignored from here.
 
     Python puts the default action back on every signal with a Python handler while it shuts
     down (but leaves an ignored one ignored), so a Ctrl-C in those last milliseconds would
@@ -243,7 +245,7 @@ class _NoLog:
     step = event = reference_path = tick
 
 
-def run(mission: Mission, backend, **kw) -> RunResult:
+def run(mission: Mission, backend: Backend, **kw) -> RunResult:
     """Run a mission to its end, a fall, a safety trip or a stop request.
 
     Every joint command goes through the safety layer. A stop request, a trip or a log that
@@ -297,12 +299,14 @@ def _run(
     if mission.reference is not None:
         log.reference_path([(r[1], r[2], 0.0) for r in mission.reference.sample(0.1)])
     # a path needs a live pose: on hardware, a silent motion-capture stream is a fault
-    watch_pose = mission.reference is not None and getattr(backend, "has_pose_stream", False)
+    watch_pose = mission.reference is not None and backend.has_pose_stream
+    # a simulator's run ends at the mission's end and at a fall; a robot is damped down
+    simulated = backend.simulated
     status, reason, at = DONE, "", ""
     wall0 = time.perf_counter()
     state = backend.reset(commander.spawn_pose())
     event(0.0, "info", f"mission {mission.name} ({mission.kind}) starts: start-up", "start")
-    for text in getattr(backend, "warnings", lambda: [])():
+    for text in backend.warnings():
         event(0.0, "warning", text, "backend")
     for text in getattr(mission, "warnings", None) or ():
         event(0.0, "warning", text, "mission")
@@ -318,7 +322,7 @@ def _run(
         tm = t - t_zero
         if k == n_ticks and not ending:
             event(t, "info", f"mission {mission.name} done", "end")
-            if backend.name == "sim":
+            if simulated:
                 break
             ending = True  # a robot is not left holding the last command: damp it down
             guard.request_stop(t, "mission done")
@@ -367,7 +371,7 @@ def _run(
             if guard.done:
                 break
             continue
-        if trotting and backend.name == "sim":
+        if trotting and simulated:
             why = fall_reason(state, robot.fall_height, robot.fall_tilt)
             if why:  # in simulation a fall ends the run at once: there is nothing to save
                 at = when(t, t_zero, t_trot0)

@@ -12,7 +12,12 @@ from trotcli.cli.common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
 from trotcli.cli.run import END_MARGIN
 from trotcli.log.runlog import OutDirError, check_out_dir, log_bytes_needed
 from trotcli.mission import load_mission
-from trotcli.runner import mission_t_zero, restore_signals, stop_on_signals
+from trotcli.runner import (
+    ignore_signals_while_exiting,
+    mission_t_zero,
+    restore_signals,
+    stop_on_signals,
+)
 from trotcli.yamlfile import InputError
 
 
@@ -63,7 +68,15 @@ def check_cmd(
             err=True,
         )
 
-    results = check_all([str(p) for p in missions], out, jobs, seed, on_result=show, stop=stop)
+    try:
+        results = check_all([str(p) for p in missions], out, jobs, seed, on_result=show, stop=stop)
+        _report(results, out, junit, stop)
+    finally:
+        ignore_signals_while_exiting()
+
+
+def _report(results, out: Path, junit: Path | None, stop) -> None:
+    """The table, the JUnit file, and the exit code."""
     rows = []
     for r in results:
         rows.append(

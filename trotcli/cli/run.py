@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import warnings
 from pathlib import Path
@@ -271,11 +272,19 @@ def run_logged(m, be, log, *, quiet: bool = True, label: str | None = None, safe
         stop = StopFlag()
         previous = stop_on_signals(stop)
     progress = Progress(label or m.name, enabled=None if not quiet else False)
+
+    def show(t: float, total: float) -> None:
+        try:
+            progress(t, total)
+        except OSError:  # the terminal went away (SIGHUP follows): the run must go on
+            progress.enabled = False
+
     result = None
     try:
-        result = run(m, be, progress=progress, stop=stop, log=log, safety=safety)
+        result = run(m, be, progress=show, stop=stop, log=log, safety=safety)
     finally:
-        progress.close()
+        with contextlib.suppress(OSError):
+            progress.close()
         try:
             stats = be.stats()
             log.event(

@@ -179,7 +179,8 @@ def sim_robot_cmd(
         for e in served:
             e.request_stop()
 
-    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    stop_signals = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)  # trotcli.runner's, unimported
+    previous = {sig: signal.signal(sig, on_signal) for sig in stop_signals}
     from trotcli.backends.udp import BackendError, is_loopback
     from trotcli.runner import ignore_signals_while_exiting, restore_signals
 
