@@ -133,6 +133,9 @@ def test_out_below_a_regular_file_is_one_line_for_run_check_and_replay(tmp_path)
     out = tmp_path / "file" / "logs"
     one_error_line(trot("run", "-q", str(m), "--out", str(out)), "not a folder")
     one_error_line(trot("check", str(m), "--out", str(out)), "not a folder")
+    junit = str(tmp_path / "file" / "junit.xml")  # known before the missions run, not after
+    one_error_line(trot("check", str(m), "--out", str(tmp_path / "c"), "--junit", junit), "--junit")
+    assert not (tmp_path / "c").exists() or not list((tmp_path / "c").glob("*.mcap"))
     good = tmp_path / "good"
     assert trot("run", "-q", str(m), "--out", str(good)).returncode == 0
     log = next(good.glob("*.mcap"))

@@ -56,6 +56,12 @@ def check_cmd(
     previous = stop_on_signals(stop)
     try:
         out = _prepare(missions, out)
+        if junit is not None:  # found out now, not after every mission has run
+            try:
+                check_out_dir(junit.parent, option="--junit")
+            except OutDirError as exc:
+                click.echo(f"trot: error: {exc} (the folder of {junit.name})", err=True)
+                raise SystemExit(EXIT_BAD_INPUT) from None
     except BaseException:
         restore_signals(previous)  # nothing opened: bad input
         raise
