@@ -33,7 +33,15 @@ from trotcli.mission.references import (
 )
 from trotcli.mission.velocity import Segment, VelocityScript, limit_rates
 from trotcli.robot import Robot, resolve_robot, with_overrides
-from trotcli.yamlfile import InputError, Section, brief, finite, parse_yaml, read_yaml
+from trotcli.yamlfile import (
+    InputError,
+    Section,
+    as_number,
+    brief,
+    finite,
+    parse_yaml,
+    read_yaml,
+)
 
 KINDS = ("velocity", "curve", "waypoints")
 CURVES = ("lemniscate", "circle", "line")
@@ -134,6 +142,9 @@ def _load(data, text: str, path: Path, given: Robot | None) -> Mission:
 
 def _name(sec: Section, key: str, default: str) -> str:
     """A name that reports, tables and `expect:` can show on one line."""
+    if not sec.has(key):  # the file's name: the user did not write it, so it is not refused
+        cleaned = "".join(c if c.isprintable() else "_" for c in default)[:MAX_NAME]
+        default = cleaned or "mission"
     name = sec.string(key, default)
     if len(name) > MAX_NAME or not name.isprintable():
         raise sec.error(key, f"must be at most {MAX_NAME} printable characters, got {brief(name)}")
@@ -313,15 +324,16 @@ def _reference(top: Section, robot: Robot, kind: str) -> Reference:
             raise InputError(
                 top.path, line, where, f"must be [x, y] or [x, y, yaw] (finite), got {brief(item)}"
             )
+        item = [as_number(v) for v in item]
         if abs(item[0]) > MAX_COORD or abs(item[1]) > MAX_COORD:
             raise InputError(
                 top.path, line, where, f"must be within ±{MAX_COORD:g} m, got {brief(item)}"
             )
-        p = (float(item[0]), float(item[1]))
+        p = (item[0], item[1])
         if pts and p == pts[-1]:
             raise InputError(top.path, line, where, "repeats the previous waypoint")
         pts.append(p)
-        headings.append(float(item[2]) if len(item) == 3 else None)
+        headings.append(item[2] if len(item) == 3 else None)
     speed = top.number("speed", positive=True, unit="m/s")
     lim = robot.limits
     r_min = corner_radius(speed, lim.omega, lim.accel)

@@ -296,7 +296,8 @@ class Reference:
         c, s = cos(dth), sin(dth)
         self.transform = (pose[0] - (c * x0 - s * y0), pose[1] - (s * x0 + c * y0), dth)
 
-    def sample(self, dt: float = 0.05) -> list[tuple[float, ...]]:
-        """The reference at regular times, for drawing and feasibility checks."""
-        n = max(1, int(self.duration / dt))
+    def sample(self, dt: float = 0.05, max_points: int = 100_000) -> list[tuple[float, ...]]:
+        """The reference at regular times (every ``dt``, or coarser so that a day-long path is
+        at most ``max_points``), for drawing."""
+        n = min(max(1, int(self.duration / dt)), max_points)
         return [(k * self.duration / n, *self.at(k * self.duration / n)) for k in range(n + 1)]
