@@ -187,6 +187,7 @@ class MujocoBackend:
         x, y, yaw = start if start is not None else (0.0, 0.0, 0.0)
         d.qpos[0:7] = (x, y, sim.start_height, cos(0.5 * yaw), 0.0, 0.0, sin(0.5 * yaw))
         self._bias[:, 1:3] = 0.0
+        self._kp, self._kd = [0.0] * 12, [0.0] * 12  # what the actuators hold
         d.ctrl[:] = 0.0
         mujoco.mj_forward(m, d)
         self.t = 0.0
@@ -200,11 +201,13 @@ class MujocoBackend:
     def step(self, cmd: JointCommand) -> RobotState:
         """Hold `cmd` for one control period; MuJoCo closes the motor PD at every physics step."""
         kp, kd = cmd.kp, cmd.kd
-        bias = self._bias
-        bias[:, 1] = kp
-        bias[:, 1] *= -1.0
-        bias[:, 2] = kd
-        bias[:, 2] *= -1.0
+        if kp != self._kp or kd != self._kd:  # the gains change rarely: skip the numpy writes
+            bias = self._bias
+            bias[:, 1] = kp
+            bias[:, 1] *= -1.0
+            bias[:, 2] = kd
+            bias[:, 2] *= -1.0
+            self._kp, self._kd = list(kp), list(kd)
         self.d.ctrl[:] = [
             f + p_ * q_ + d_ * dq_
             for f, p_, q_, d_, dq_ in zip(cmd.tau, kp, cmd.q, kd, cmd.dq, strict=True)

@@ -1,0 +1,185 @@
+"""Benchmark: MuJoCo against PyBullet, paired, and every shipped mission on both (sim-to-sim).
+
+    python benchmarks/bench_engines.py [--pairs 3] [--turn 50] [--no-table] [--jobs 1]
+
+Speed: the logged lemniscate, one process per engine, taking turns every ``--turn`` control
+ticks (a token through a pipe, as ``benchmarks/ab.py`` does), each timing only its own turns,
+so that the shared VM's drift hits both engines alike. Prints each pair's real-time factors
+and the median ratio MuJoCo/PyBullet.
+
+Sim-to-sim: every ``missions/*.yaml`` checked on both engines (``trotcli.check.check_one``,
+logs under a temporary folder), one table row per mission and metric of its ``expect:``
+block: the value on PyBullet, on MuJoCo, and whether each passes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+ENGINES = ("pybullet", "mujoco")
+
+
+def child(engine: str, rfd: int, wfd: int, turn: int) -> None:
+    from trotcli.backends import engine_class, make_sim
+    from trotcli.log.runlog import log_path, open_run_log
+    from trotcli.mission import load_mission
+    from trotcli.runner import mission_t_zero, run
+
+    mission = load_mission(ROOT / "missions" / "lemniscate.yaml", engine=engine)
+    active, start, ticks = [0.0], [0.0], [0]
+
+    def take() -> None:
+        os.read(rfd, 1)
+        start[0] = time.perf_counter()
+
+    def give() -> None:
+        active[0] += time.perf_counter() - start[0]
+        os.write(wfd, b"x")
+
+    cls = engine_class(engine)
+    step = cls.step
+
+    def taking_turns(self, cmd):
+        ticks[0] += 1
+        if ticks[0] % turn == 0:
+            give()
+            take()
+        return step(self, cmd)
+
+    cls.step = taking_turns
+    with tempfile.TemporaryDirectory() as tmp:
+        be = make_sim(engine, mission.robot)
+        path = log_path(Path(tmp), mission.name)
+        w = open_run_log(path, mission, t_zero=mission_t_zero(mission), backend=engine, seed=0)
+        take()
+        res = run(mission, be, log=w)
+        w.close("done")
+        give()
+        be.close()
+        print(f"{res.t_robot / active[0]:.4f} {res.status}", flush=True)
+    os.set_blocking(rfd, False)
+    while True:  # keep passing the token until the other side is done and we are killed
+        time.sleep(0.001)
+        try:
+            if os.read(rfd, 1):
+                os.write(wfd, b"x")
+        except BlockingIOError:
+            pass
+        except OSError:
+            return
+
+
+def pair(turn: int) -> tuple[float, float]:
+    """(PyBullet, MuJoCo) real-time factors of one interleaved pair."""
+    a2b, b2a = os.pipe(), os.pipe()
+    sides = [("pybullet", b2a[0], a2b[1]), ("mujoco", a2b[0], b2a[1])]
+    procs = [
+        subprocess.Popen(
+            [sys.executable, __file__, "--child", e, str(r), str(w), str(turn)],
+            pass_fds=(r, w),
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
+            text=True,
+        )
+        for e, r, w in sides
+    ]
+    os.write(b2a[1], b"x")  # PyBullet goes first
+    try:
+        out = []
+        for p, (e, _, _) in zip(procs, sides, strict=True):
+            rtf, status = p.stdout.readline().split()
+            if status != "done":
+                raise SystemExit(f"the lemniscate on {e} ended {status}")
+            out.append(float(rtf))
+    finally:
+        for p in procs:
+            p.kill()
+            p.wait()
+        for fd in (*a2b, *b2a):
+            os.close(fd)
+    return out[0], out[1]
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return "-"
+    return f"{v:.4g}" if isinstance(v, float) else str(v)
+
+
+def _bound(exp) -> str:
+    parts = ([f">= {exp.lo:g}"] if exp.lo is not None else []) + (
+        [f"<= {exp.hi:g}"] if exp.hi is not None else []
+    )
+    return ", ".join(parts)
+
+
+def sim_to_sim(jobs: int) -> None:
+    from concurrent.futures import ProcessPoolExecutor
+
+    from trotcli.check import check_one
+
+    paths = sorted(str(p) for p in (ROOT / "missions").glob("*.yaml"))
+    with tempfile.TemporaryDirectory() as tmp, ProcessPoolExecutor(max_workers=jobs) as pool:
+        futs = {
+            (p, e): pool.submit(check_one, p, str(Path(tmp) / e), 0, None, e)
+            for p in paths
+            for e in ENGINES
+        }
+        res = {k: f.result() for k, f in futs.items()}
+    rows = [("mission", "metric", "bound", "pybullet", "mujoco", "pass pb/mj")]
+    passed = dict.fromkeys(ENGINES, 0)
+    for p in paths:
+        pb, mj = res[(p, "pybullet")], res[(p, "mujoco")]
+        for e in ENGINES:
+            passed[e] += res[(p, e)].passed
+        rows.append((pb.name, "status", "done", pb.status, mj.status, ""))
+        got_mj = {e.metric: (v, ok) for e, v, ok in mj.checks}
+        for exp, v, ok in pb.checks:
+            v2, ok2 = got_mj.get(exp.metric, (None, False))
+            mark = f"{'ok' if ok else 'FAIL'}/{'ok' if ok2 else 'FAIL'}"
+            rows.append(("", exp.metric, _bound(exp), _fmt(v), _fmt(v2), mark))
+        if mj.reason and mj.status != "done":
+            rows.append(("", "mujoco ended", "", "", mj.reason, ""))
+    widths = [max(len(str(r[i])) for r in rows) for i in range(len(rows[0]))]
+    for r in rows:
+        print("  ".join(str(c).ljust(w) for c, w in zip(r, widths, strict=True)).rstrip())
+    n = len(paths)
+    print(f"missions passing: PyBullet {passed['pybullet']}/{n}, MuJoCo {passed['mujoco']}/{n}")
+
+
+def main() -> None:
+    if len(sys.argv) > 1 and sys.argv[1] == "--child":
+        engine, r, w, turn = sys.argv[2:6]
+        child(engine, int(r), int(w), int(turn))
+        return
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--pairs", type=int, default=3)
+    ap.add_argument("--turn", type=int, default=50, help="control ticks per turn")
+    ap.add_argument("--no-table", action="store_true", help="only the paired speed runs")
+    ap.add_argument("--jobs", type=int, default=1, help="processes for the sim-to-sim table")
+    args = ap.parse_args()
+    ratios = []
+    for _ in range(args.pairs):
+        pb, mj = pair(args.turn)
+        ratios.append(mj / pb)
+        print(f"PyBullet {pb:.2f}x  MuJoCo {mj:.2f}x  MuJoCo/PyBullet {mj / pb:.3f}", flush=True)
+    print(
+        f"logged lemniscate, taking turns every {args.turn} ticks: MuJoCo/PyBullet median "
+        f"{statistics.median(ratios):.3f} over {len(ratios)} pairs (min {min(ratios):.3f}, "
+        f"max {max(ratios):.3f}); factors are lower than in a run alone (cold caches each turn)",
+        flush=True,
+    )
+    if not args.no_table:
+        sim_to_sim(args.jobs)
+
+
+if __name__ == "__main__":
+    main()
