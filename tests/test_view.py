@@ -123,6 +123,18 @@ def test_one_recording_and_one_blueprint_of_the_trot_app(rrd, run_log):
     assert name == run_log.name
 
 
+def test_export_passes_rerun_rrd_verify(rrd):
+    """Every column has the type its archetype wants: the torques (logged Float32) as the
+    Float64 of Scalars, the reference path's pose with a translation."""
+    exe = viewer_module.rerun_executable()
+    assert exe is not None, "rerun-sdk installs the rerun CLI"
+    r = subprocess.run(
+        [exe, "rrd", "verify", str(rrd)], capture_output=True, text=True, timeout=120
+    )
+    assert r.returncode == 0, (r.stdout + r.stderr)[-2000:]
+    assert "verified without error" in r.stdout + r.stderr
+
+
 def test_blueprint_has_the_trot_views_and_no_automatic_ones(layout):
     views = {}
     for entity in layout.entities:
@@ -261,8 +273,8 @@ def not_trot(run_log, tmp_path_factory) -> Path:
     [
         (lambda d, _: d / "missing.mcap", "no such file"),
         (lambda d, _: d, "not a file"),
-        (lambda d, _: _write(d / "junk.mcap", b"not an mcap file at all"), "not a readable MCAP"),
-        (lambda d, nt: nt, "not a trot log (no /tick channel of trot.Tick messages)"),
+        (lambda d, _: _write(d / "junk.mcap", b"not an mcap file at all"), "not an MCAP file"),
+        (lambda d, nt: nt, "not a trot log"),
     ],
     ids=["missing", "directory", "junk", "other-mcap"],
 )

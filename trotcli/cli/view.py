@@ -37,22 +37,27 @@ def view_cmd(log: Path, export: Path | None, url: str | None) -> None:
     Starts a viewer (or uses the one already running), sends the log and returns; the viewer
     stays open. Without a display, use --export and open the file where there is one.
     Exit code 0 on success, 1 when the viewer cannot be started or reached, 2 for bad input
-    (a missing or unreadable log, a bad export name). Never prompts.
+    (a missing, unreadable or damaged log, a bad export name). Never prompts.
     """
     # Rerun is imported here, not at the top: `trot --help` and the other verbs stay quick.
     from trotcli.log import viewer
 
     try:
-        viewer.open_log(log)  # a bad log is reported before anything else is tried
         if export is not None:
             viewer.check_export(export)
+        # The log is read and checked (a bad one reported) before anything else is tried.
+        with viewer.checked_log(log) as checked:
+            for topic, n in checked.skipped.items():
+                click.echo(f"trot: warning: {log}: {n} messages on {topic} not shown", err=True)
+            _show(viewer, checked, log, export, url)
     except (LogError, ValueError) as exc:
         _fail(str(exc), EXIT_BAD_INPUT)
+
+
+def _show(viewer, checked, log: Path, export: Path | None, url: str | None) -> None:
     if export is not None:
         try:
-            viewer.view(log, export=export)
-        except (LogError, ValueError) as exc:
-            _fail(str(exc), EXIT_BAD_INPUT)
+            viewer.show(checked, export=export)
         except Exception as exc:  # Rerun's errors are plain exceptions
             _fail(f"{export}: could not write the recording ({_first_line(exc)})", EXIT_FAILED)
         click.echo(f"rrd: {export}  (open it with: rerun {export})")
@@ -66,9 +71,7 @@ def view_cmd(log: Path, export: Path | None, url: str | None) -> None:
     if url is None and viewer.rerun_executable() is None:
         _fail("the `rerun` viewer is not installed (pip install rerun-sdk==0.41.*)", EXIT_FAILED)
     try:
-        viewer.view(log, spawn=url is None, url=url, flush_timeout=FLUSH_TIMEOUT)
-    except (LogError, ValueError) as exc:
-        _fail(str(exc), EXIT_BAD_INPUT)
+        viewer.show(checked, spawn=url is None, url=url, flush_timeout=FLUSH_TIMEOUT)
     except Exception as exc:
         where = url or "a new viewer"
         _fail(f"could not send {log} to {where} ({_first_line(exc)})", EXIT_FAILED)

@@ -10,6 +10,9 @@ of a trot log by itself, but it never plots the fields of trot's own protobuf me
 Rerun's own reader (:class:`rerun.chunk.McapReader`, the decoders of ``rerun mcap convert``),
 derives real ``Scalars`` from the fields to plot with lenses, and sends everything, after
 :func:`blueprint`, to one recording stream: a viewer, or an .rrd file that carries the layout.
+Rerun's reader is never given the log itself, only the copy that
+:func:`trotcli.log.rerun_input.checked_copy` writes of what trot has read and checked (on a
+damaged file Rerun's reader has aborted the process).
 
 The recording holds the log's own entities (``/tf``, ``/tf_static``, the URDF's
 ``/<robot>/visual_geometries/...``, ``/reference_path``, ``/events``, ``/tick``, ``/step``,
@@ -23,7 +26,8 @@ entity                         archetype  from
 /plots/velocity/{vx,vy,omega}  Scalars    /step v_meas[i] (measured), u[i] (command)
 /plots/error/position          Scalars    /step err[0], err[1]: e_x, e_y (m)
 /plots/error/yaw               Scalars    /step err[2]: e_yaw (rad); NaN = not tracking
-/plots/torque/{FR,FL,RR,RL}    Scalars    /tick tau of the leg's hip, thigh, calf (N·m)
+/plots/torque/{FR,FL,RR,RL}    Scalars    /tick tau of the leg's hip, thigh, calf (N·m),
+                                          as Float64 (Scalars' type; tau is logged Float32)
 /path/actual                   Points3D   /step act (x, y), frame ``world``: walked path
 =============================  =========  ============================================
 
@@ -41,6 +45,8 @@ import sys
 import tempfile
 import time
 import uuid
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from urllib.parse import urlsplit
 
@@ -52,15 +58,13 @@ import rerun.blueprint as rrb
 from rerun.blueprint.encodings import TextLogColumn
 from rerun.chunk import Chunk, DeriveLens, McapReader, Selector
 
-from trotcli.log.errors import LogError
+from trotcli.log.rerun_input import CheckedLog, checked_copy
 from trotcli.robot import JOINT_NAMES, LEG_NAMES
 
 APP_ID = "trot"
 LOG_TIME = "message_log_time"  # Rerun's timeline of the MCAP log time (wall clock, ns)
 TIMELINE = "robot_time"  # added here: LOG_TIME minus the run's start, a duration
 
-# What a file must have to be a trot log worth viewing: topic -> schema name.
-REQUIRED = {"/tick": "trot.Tick", "/step": "trot.Step"}
 TICK = "trot.Tick:message"  # the struct component Rerun decodes a trot.Tick into
 STEP = "trot.Step:message"
 
@@ -273,22 +277,42 @@ def view(
       the viewer keeps running.
 
     Raises :class:`LogError` (one line, naming the file) for a missing file, a file that is not
-    MCAP, or an MCAP file that is not a trot log, and ValueError for an export path that is
-    not an .rrd in an existing folder. A log cut short by a crash is shown up to where it ends.
+    MCAP, an MCAP file that is not a trot log, or a damaged log (see :func:`checked_log`), and
+    ValueError for an export path that is not an .rrd in an existing folder. A log cut short
+    by a crash is shown up to where it ends.
     """
-    log_path = Path(log_path)
-    reader = open_log(log_path)
     if export is not None:
         export = Path(export)
         check_export(export)
-    start_ns = _start_ns(log_path, reader)
-    bounds = path_bounds(log_path)
+    with checked_log(log_path) as log:
+        return show(log, export=export, spawn=spawn, url=url, flush_timeout=flush_timeout)
+
+
+@contextmanager
+def checked_log(log_path: str | Path) -> Iterator[CheckedLog]:
+    """The log checked and copied for Rerun (:func:`~trotcli.log.rerun_input.checked_copy`)
+    into a temporary folder, removed on exit. :class:`LogError` for a log not to show."""
+    with tempfile.TemporaryDirectory(prefix="trot-view-") as tmp:
+        yield checked_copy(log_path, Path(tmp) / "log.mcap")
+
+
+def show(
+    log: CheckedLog,
+    *,
+    export: Path | None = None,
+    spawn: bool = True,
+    url: str | None = None,
+    flush_timeout: float = 120.0,
+) -> Path | None:
+    """:func:`view` of a log already checked by :func:`checked_log`."""
+    reader = McapReader(log.path)
+    bounds = log.bounds()
     rec = rr.RecordingStream(APP_ID, recording_id=uuid.uuid4())
     if export is not None:
         tmp = export.with_name(f".{export.name}.{os.getpid()}.tmp")
         try:
             rec.save(tmp)
-            _send(rec, reader, log_path, start_ns, bounds)
+            _send(rec, reader, log.source, log.start_ns, bounds)
             rec.flush()
             rec.disconnect()  # finishes the file: footer and manifest
             tmp.replace(export)
@@ -305,7 +329,7 @@ def view(
         if not _listening(port, host):
             raise ConnectionError(f"no Rerun viewer listening on {host}:{port}")
     rec.connect_grpc(url)
-    _send(rec, reader, log_path, start_ns, bounds)
+    _send(rec, reader, log.source, log.start_ns, bounds)
     rec.flush(timeout_sec=flush_timeout)
     return None
 
@@ -316,28 +340,6 @@ def check_export(path: Path) -> None:
         raise ValueError(f"{path}: the export must end in .rrd (rerun opens files by extension)")
     if not path.parent.is_dir():
         raise ValueError(f"{path}: no such directory {path.parent}")
-
-
-def open_log(path: Path) -> McapReader:
-    """Rerun's reader on a trot log, or :class:`LogError` saying why the file is not one."""
-    if not path.exists():
-        raise LogError(f"{path}: no such file")
-    if not path.is_file():
-        raise LogError(f"{path}: not a file")
-    try:
-        # recover: a log cut short by a crash has no summary; Rerun rebuilds it by a scan
-        # (healthy files are unaffected).
-        reader = McapReader(path, recover=True)
-        info = reader.info()
-    except Exception as exc:  # Rerun raises plain exceptions, with multi-line text
-        raise LogError(f"{path}: not a readable MCAP file ({_first_line(exc)})") from None
-    schema_of = {c.topic: c.schema.name if c.schema else None for c in info.channels}
-    for topic, schema in REQUIRED.items():
-        if schema_of.get(topic) != schema:
-            raise LogError(f"{path}: not a trot log (no {topic} channel of {schema} messages)")
-    if info.message_count == 0:  # None: unknown (a recovered summary may not say)
-        raise LogError(f"{path}: trot log without messages")
-    return reader
 
 
 def spawn_viewer(port: int = VIEWER_PORT, timeout: float = 20.0) -> None:
@@ -379,29 +381,6 @@ def spawn_viewer(port: int = VIEWER_PORT, timeout: float = 20.0) -> None:
         time.sleep(0.1)
 
 
-def path_bounds(path: Path) -> Bounds | None:
-    """The (x, y) box of a log's reference path and walked path (/step act), None if empty.
-
-    Reads only those two topics with Rerun's reader (a few hundred messages: ~0.1 s).
-    """
-    points = []
-    reader = McapReader(path, recover=True, include_topic_regex=["^/reference_path$", "^/step$"])
-    for chunk in reader.stream():
-        batch = chunk.to_record_batch()
-        if "Points3D:positions" in batch.schema.names:
-            for row in batch.column("Points3D:positions").to_pylist():
-                points += [p[:2] for p in row]
-        if STEP in batch.schema.names:
-            for row in batch.column(STEP).to_pylist():
-                points += [m["act"][:2] for m in row]
-    xy = np.array(points, dtype=float).reshape(-1, 2)
-    xy = xy[np.isfinite(xy).all(axis=1)]
-    if len(xy) == 0:
-        return None
-    (x0, y0), (x1, y1) = xy.min(axis=0), xy.max(axis=0)
-    return (float(x0), float(y0)), (float(x1), float(y1))
-
-
 def display_available() -> bool:
     """Whether a spawned viewer could open a window here (assumed so outside Linux and BSD)."""
     if not sys.platform.startswith(("linux", "freebsd", "openbsd", "netbsd")):
@@ -433,6 +412,7 @@ def _send(
         .map(lambda chunk: _with_robot_time(chunk, start_ns))
         # forward_all: the log's own entities pass through untouched, the derived are added.
         .lenses(lenses(), output_mode="forward_all")
+        .map(_scalars_as_float64)
     )
     rr.send_chunks(stream, recording=rec)
 
@@ -443,21 +423,6 @@ def _listening(port: int, host: str = "127.0.0.1") -> bool:
             return True
     except OSError:
         return False
-
-
-def _start_ns(path: Path, reader: McapReader) -> int:
-    """Wall-clock ns of robot time 0: the log's metadata ``start_time_ns``, or (a log cut
-    before its summary) its first message, which the writer logs at robot time 0."""
-    from mcap.reader import make_reader
-
-    try:
-        with path.open("rb") as f:
-            for record in make_reader(f).iter_metadata():
-                if record.name == "trot" and "start_time_ns" in record.metadata:
-                    return int(record.metadata["start_time_ns"])
-    except Exception:  # no summary (crash) or no metadata: fall back on the data
-        pass
-    return reader.time_bounds()[0]
 
 
 def _with_robot_time(chunk: Chunk, start_ns: int) -> Chunk:
@@ -471,6 +436,22 @@ def _with_robot_time(chunk: Chunk, start_ns: int) -> Chunk:
     meta = {**(field.metadata or {}), b"rerun:index_name": TIMELINE.encode()}
     # Index columns must precede the data columns: insert it right after the log time.
     batch = batch.add_column(i + 1, pa.field(TIMELINE, pa.duration("ns"), metadata=meta), values)
+    return Chunk.from_record_batch(batch)[0]
+
+
+def _scalars_as_float64(chunk: Chunk) -> Chunk:
+    """The chunk with its Scalars as Float64, the archetype's type: a lens passes a Float32
+    field (/tick tau) through as Float32, which `rerun rrd verify` rejects."""
+    name = rr.Scalars.descriptor_scalars().component
+    batch = chunk.to_record_batch()
+    i = batch.schema.get_field_index(name)
+    if i < 0:
+        return chunk
+    f = batch.schema.field(i)
+    if not pa.types.is_list(f.type) or f.type.value_type != pa.float32():
+        return chunk
+    values = batch.column(i).cast(pa.list_(pa.float64()))
+    batch = batch.set_column(i, pa.field(name, values.type, metadata=f.metadata), values)
     return Chunk.from_record_batch(batch)[0]
 
 
