@@ -13,6 +13,7 @@ load time, so a typo is a bad-input error naming its line, not a silently passin
 from __future__ import annotations
 
 import re
+from collections.abc import Collection
 from dataclasses import dataclass
 
 from trotcli.yamlfile import Section
@@ -53,7 +54,7 @@ class Expectation:
         return f"{self.metric} <= {self.hi:g}"
 
 
-def known_metric(name: str, kind: str, segments: list[str]) -> str:
+def known_metric(name: str, kind: str, segments: Collection[str]) -> str:
     """'' if ``name`` is a metric this mission will have, else why not."""
     if name in PLAIN:
         return ""
@@ -69,12 +70,11 @@ def known_metric(name: str, kind: str, segments: list[str]) -> str:
             return "only velocity scripts have velocity metrics"
         if name == "velocity.drift":
             return ""
-        for seg in segments:
-            prefix = f"velocity.{seg}."
-            if name.startswith(prefix):
-                rest = name[len(prefix) :].split(".")
-                if len(rest) == 2 and rest[0] in VEL_AXES and rest[1] in VEL_STATS:
-                    return ""
+        # a segment name may hold dots: the axis and the stat are the last two parts
+        parts = name[len("velocity.") :].rsplit(".", 2)
+        ok = len(parts) == 3 and parts[1] in VEL_AXES and parts[2] in VEL_STATS
+        if ok and parts[0] in segments:
+            return ""
         return (
             f"velocity metrics are velocity.drift or velocity.<segment>."
             f"<{'|'.join(VEL_AXES)}>.<{'|'.join(VEL_STATS)}> with a segment of this "
@@ -85,8 +85,9 @@ def known_metric(name: str, kind: str, segments: list[str]) -> str:
 
 def parse_expect(sec: Section, kind: str, segments: list[str]) -> list[Expectation]:
     out = []
+    ordered = dict.fromkeys(segments)  # in order, and one look-up per metric however many
     for name in list(sec.data):
-        why = known_metric(name, kind, segments)
+        why = known_metric(name, kind, ordered)
         if why:
             raise sec.error(name, why)
         raw = sec.raw(name)

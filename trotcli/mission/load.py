@@ -55,6 +55,7 @@ MAX_WAYPOINTS = 10_000
 MAX_COORD = 10_000.0  # m, |x|, |y| of any point a mission names
 MAX_OFFSET = 1.0  # m, |c|: the tracked point is on the robot
 MAX_NAME = 100  # characters of a mission's or a segment's name
+MAX_WARNINGS = 20  # rate-limit warnings listed one by one
 
 
 @dataclass(frozen=True)
@@ -216,8 +217,14 @@ def _velocity_script(top: Section, robot: Robot) -> tuple[VelocityScript, list[s
         t += duration
     segments, notes = limit_rates(segments, lim.accel, lim.alpha)
     warnings = [
-        f"{top.path}:{items[i][2]}: {items[i][1]} '{segments[i].name}': {note}" for i, note in notes
+        f"{top.path}:{items[i][2]}: {items[i][1]} '{segments[i].name}': {note}"
+        for i, note in notes[:MAX_WARNINGS]
     ]
+    if len(notes) > MAX_WARNINGS:  # a script of a thousand steps needs telling once, not 1000x
+        warnings.append(
+            f"{top.path}: and {len(notes) - MAX_WARNINGS} more segments whose command changes "
+            f"faster than the limits (ramped the same way)"
+        )
     end = VelocityScript(segments).command(t)
     if any(end):
         last = segments[-1]
