@@ -6,6 +6,7 @@ AXIS_LABEL = {
     "x": "x (m)",
     "y": "y (m)",
     "yaw": "yaw (rad)",
+    "position": "|x, y| (m)",
     "cross": "cross-track (m)",
     "along": "along-track (m)",
 }

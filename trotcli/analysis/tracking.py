@@ -44,7 +44,8 @@ class ErrorStats:
 
 
 def tracking_errors(t: np.ndarray, X: np.ndarray, X_ref: np.ndarray) -> dict[str, np.ndarray]:
-    """Error time series, reference minus actual: x, y, yaw (wrapped), and the position error
+    """Error time series, reference minus actual: x, y, yaw (wrapped), the position error's
+    length (``position``, m: the translation error evo's APE reports), and the position error
     split along the reference's direction of travel (along-track, + = robot behind) and across
     it (cross-track, + = robot to the right of the path)."""
     e = X_ref - X
@@ -61,7 +62,14 @@ def tracking_errors(t: np.ndarray, X: np.ndarray, X_ref: np.ndarray) -> dict[str
     c, s = np.cos(heading), np.sin(heading)
     along = c * e[:, 0] + s * e[:, 1]
     cross = s * e[:, 0] - c * e[:, 1]
-    return {"x": e[:, 0], "y": e[:, 1], "yaw": e[:, 2], "along": along, "cross": cross}
+    return {
+        "x": e[:, 0],
+        "y": e[:, 1],
+        "yaw": e[:, 2],
+        "position": np.hypot(e[:, 0], e[:, 1]),
+        "along": along,
+        "cross": cross,
+    }
 
 
 def tracking_stats(t, X, X_ref) -> dict[str, ErrorStats]:

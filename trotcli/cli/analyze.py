@@ -12,7 +12,7 @@ from trotcli.analysis.metrics import SCHEMA, compute
 from trotcli.analysis.report import comparison_table, format_metrics
 from trotcli.cli.common import EXIT_BAD_INPUT
 from trotcli.log import LogError, read_log
-from trotcli.log.poses import export_poses
+from trotcli.log.poses import WINDOWS, export_poses
 
 
 def analyze_logs(paths):
@@ -72,8 +72,20 @@ def json_document(results) -> dict:
     help="Write the first log's /pose/reference and /pose/actual to an MCAP file evo reads: "
     "evo_ape mcap FILE /pose/reference /pose/actual.",
 )
+@click.option(
+    "--evo-window",
+    type=click.Choice(WINDOWS),
+    default="mission",
+    show_default=True,
+    help="Poses --evo writes: those of the window analyze reports on (mission time 0 to the "
+    "end; evo's APE then matches tracking.position), or all (lead-in and damping included).",
+)
 def analyze_cmd(
-    logs: tuple[Path, ...], json_out: Path | None, plot_out: Path | None, evo_out: Path | None
+    logs: tuple[Path, ...],
+    json_out: Path | None,
+    plot_out: Path | None,
+    evo_out: Path | None,
+    evo_window: str,
 ) -> None:
     """Report tracking errors, velocity following and loop health of LOGS (.mcap).
 
@@ -117,8 +129,13 @@ def analyze_cmd(
         plot_runs([(p.stem, rd) for p, _, rd, _ in results], plot_out)
         click.echo(f"plot: {plot_out}")
     if evo_out is not None:
-        n = export_poses(logs[0], evo_out)
-        click.echo(f"evo: {evo_out} ({n} poses per topic)")
+        try:
+            n = export_poses(logs[0], evo_out, window=evo_window)
+        except LogError as exc:
+            click.echo(f"trot: error: {exc}", err=True)
+            raise SystemExit(EXIT_BAD_INPUT) from None
+        what = "mission time 0 to the end" if evo_window == "mission" else "the whole log"
+        click.echo(f"evo: {evo_out} ({n} poses per topic, {what})")
 
 
 def _none(x):

@@ -7,14 +7,20 @@ schemas) makes it fail before it reaches ``/pose/*``. The copy holds just those 
 
     evo_ape mcap poses.mcap /pose/reference /pose/actual
 
-computes the tracking error of a run.
+computes the tracking error of a run. By default the copy holds the poses of the window
+`trot analyze` reports on, mission time 0 to the mission's end (a path mission's lead-in, in
+which the robot trots in place before the path starts, is left out), so that evo's
+translation APE and trot's ``tracking.position`` describe the same samples; ``window="all"``
+copies every pose, lead-in and the damping after the end included.
 """
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
+from typing import Literal
 
-from mcap.records import Channel, Schema
+from mcap.records import Attachment, Channel, Metadata, Schema
 
 from trotcli.log import schemas
 from trotcli.log.errors import LogError
@@ -24,42 +30,89 @@ from trotcli.log.scan import RawMessage, Scanner
 TOPICS = (schemas.TOPIC_POSE_REF, schemas.TOPIC_POSE_ACT)
 
 
-def export_poses(src: str | Path, dst: str | Path) -> int:
+Window = Literal["mission", "all"]
+WINDOWS: tuple[Window, ...] = ("mission", "all")
+_SLACK_NS = 1_000  # a step stamped at mission time 0 (or at the end) is inside the window
+
+
+def export_poses(src: str | Path, dst: str | Path, window: Window = "mission") -> int:
     """Write the pose topics of log ``src`` (complete or cut short) to ``dst``, a ros2-profile
-    MCAP file. Returns how many poses were copied. Raises :class:`LogError` if ``src`` is not
-    MCAP or has no pose topics."""
+    MCAP file: the poses of mission time 0 to the mission's end (``window="mission"``, what
+    `trot analyze` reports on) or all of them (``"all"``). Returns how many poses were copied
+    per topic (the larger count, if the two differ). Raises :class:`LogError` if ``src`` is
+    not MCAP, has no pose topics, or (``"mission"``) does not say where its mission starts."""
+    if window not in WINDOWS:
+        raise ValueError(f"window {window!r}: use one of {', '.join(WINDOWS)}")
     src, dst = Path(src), Path(dst)
     if dst.exists() and dst.resolve() == src.resolve():
         raise LogError(f"{dst}: exporting a file onto itself would destroy it")
     found: dict[int, Schema] = {}
-    out: McapFile | None = None
-    schema_ids: dict[int, int] = {}
-    channel_ids: dict[int, int] = {}
-    n = 0
-    try:
-        for rec in Scanner(src):
-            if isinstance(rec, Schema):
-                found[rec.id] = rec
-            elif isinstance(rec, Channel) and rec.topic in TOPICS:
-                schema = found.get(rec.schema_id)
-                if schema is None or schema.encoding != "ros2msg":
-                    raise LogError(f"{src}: {rec.topic} is not a ROS 2 message topic")
-                if out is None:
-                    out = McapFile(dst, profile="ros2", library="trot", background=False)
-                if schema.id not in schema_ids:
-                    schema_ids[schema.id] = out.register_schema(
-                        schema.name, schema.encoding, schema.data
-                    )
-                channel_ids[rec.id] = out.register_channel(
-                    rec.topic, rec.message_encoding, schema_ids[schema.id], rec.metadata
-                )
-            elif isinstance(rec, RawMessage) and rec.channel_id in channel_ids:
-                assert out is not None
-                out.add(channel_ids[rec.channel_id], rec.log_time, rec.data, rec.sequence)
-                n += 1
-    finally:
-        if out is not None:
-            out.finish()
-    if out is None:
+    channels: dict[int, Channel] = {}
+    poses: list[RawMessage] = []
+    start_ns: int | None = None
+    config: dict | None = None
+    for rec in Scanner(src):
+        if isinstance(rec, Schema):
+            found[rec.id] = rec
+        elif isinstance(rec, Channel) and rec.topic in TOPICS:
+            schema = found.get(rec.schema_id)
+            if schema is None or schema.encoding != "ros2msg":
+                raise LogError(f"{src}: {rec.topic} is not a ROS 2 message topic")
+            channels[rec.id] = rec
+        elif isinstance(rec, RawMessage) and rec.channel_id in channels:
+            poses.append(rec)  # a few hundred per minute: kept until the window is known
+        elif isinstance(rec, Metadata) and rec.name == schemas.METADATA_NAME:
+            start_ns = _int(rec.metadata.get("start_time_ns"))
+        elif isinstance(rec, Attachment) and rec.name == schemas.CONFIG_NAME:
+            try:
+                config = json.loads(rec.data)
+            except (ValueError, UnicodeDecodeError):
+                config = None
+    if not channels:
         raise LogError(f"{src}: no {' or '.join(TOPICS)} topic")
-    return n
+    if window == "mission":
+        lo, hi = _mission_window(src, start_ns, config)
+        poses = [m for m in poses if lo <= m.log_time <= hi]
+    out = McapFile(dst, profile="ros2", library="trot", background=False)
+    counts = dict.fromkeys(channels, 0)
+    try:
+        schema_ids: dict[int, int] = {}
+        channel_ids: dict[int, int] = {}
+        for cid, ch in channels.items():
+            schema = found[ch.schema_id]
+            if schema.id not in schema_ids:
+                schema_ids[schema.id] = out.register_schema(
+                    schema.name, schema.encoding, schema.data
+                )
+            channel_ids[cid] = out.register_channel(
+                ch.topic, ch.message_encoding, schema_ids[schema.id], ch.metadata
+            )
+        for m in poses:
+            out.add(channel_ids[m.channel_id], m.log_time, m.data, m.sequence, m.publish_time)
+            counts[m.channel_id] += 1
+    finally:
+        out.finish()
+    return max(counts.values())
+
+
+def _mission_window(src: Path, start_ns: int | None, config: dict | None) -> tuple[int, int]:
+    """Log-time ns of mission time 0 and of the mission's end, from the log's own record."""
+    mission = (config or {}).get("mission", {})
+    try:
+        t_zero, duration = float(mission["t_zero"]), float(mission["duration"])
+    except (KeyError, TypeError, ValueError):
+        t_zero = duration = None
+    if start_ns is None or t_zero is None or duration is None:
+        raise LogError(
+            f"{src}: the log does not say when its mission starts (no start time, t_zero or "
+            "duration); export every pose with --evo-window all"
+        )
+    lo = start_ns + round(t_zero * 1e9)
+    return lo - _SLACK_NS, lo + round(duration * 1e9) + _SLACK_NS
+
+
+def _int(text: str | None) -> int | None:
+    try:
+        return int(text) if text is not None else None
+    except ValueError:
+        return None
