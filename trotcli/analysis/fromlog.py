@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
 
 import numpy as np
@@ -45,27 +46,42 @@ def run_data(d) -> RunData:
     t_zero = float(cfg.get("t_zero", 0.0))
     tk = d.ticks
     duration = float(cfg.get("duration", 0.0))
-    # the mission part: from mission time 0 to its end (after it, a robot is damped down)
-    sel = (tk.t >= t_zero - 1e-9) & (tk.t <= t_zero + duration + 1e-9)
+    # the mission part: from mission time 0 to its end (after it, a robot is damped down);
+    # ticks come in time order, so it is a slice, and every per-tick column below is a view
+    # or one new array (a 1-hour log has 1.8 million ticks: each (n, 3) copy is 43 MB)
+    lo, hi = t_zero - 1e-9, t_zero + duration + 1e-9
+    if len(tk.t) < 2 or bool(np.all(tk.t[1:] >= tk.t[:-1])):
+        sel = slice(int(np.searchsorted(tk.t, lo, "left")), int(np.searchsorted(tk.t, hi, "right")))
+    else:
+        sel = np.flatnonzero((tk.t >= lo) & (tk.t <= hi))
     t = tk.t[sel] - t_zero
     quat, pos = tk.quat[sel], tk.pos[sel]
     yaw = yaw_from_quat(quat)
     c, s = np.cos(yaw), np.sin(yaw)
     vel = tk.vel[sel]
+    gyro = tk.gyro[sel]
     w, x, y, z = quat.T
+    v_body = np.empty((len(t), 3))
+    v_body[:, 0] = c * vel[:, 0] + s * vel[:, 1]
+    v_body[:, 1] = -s * vel[:, 0] + c * vel[:, 1]
     # world z of the body angular velocity: third row of R(quat) times the gyro
-    r2 = np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=1)
-    omega = np.sum(r2 * tk.gyro[sel], axis=1)
-    v_body = np.stack([c * vel[:, 0] + s * vel[:, 1], -s * vel[:, 0] + c * vel[:, 1], omega], 1)
+    v_body[:, 2] = 2 * (x * z - w * y) * gyro[:, 0] + 2 * (y * z + w * x) * gyro[:, 1]
+    v_body[:, 2] += (1 - 2 * (x * x + y * y)) * gyro[:, 2]
     if "tracked_point" in cfg:
         ox, oy = cfg["tracked_point"]
-        X = np.stack([pos[:, 0] + c * ox - s * oy, pos[:, 1] + s * ox + c * oy, yaw], axis=1)
+        X = np.empty((len(t), 3))
+        X[:, 0] = pos[:, 0] + c * ox - s * oy
+        X[:, 1] = pos[:, 1] + s * ox + c * oy
+        X[:, 2] = yaw
     else:
         X = np.full((len(t), 3), np.nan)
+    del c, s, w, x, y, z
+    known = {f.name for f in dataclasses.fields(Segment)}  # a newer log's extra keys aside
     segments = [
-        Segment(**{k: (tuple(v) if k == "u" else v) for k, v in seg.items()})
+        Segment(**{k: (tuple(v) if k in ("u", "u0") and v is not None else v)
+                   for k, v in seg.items() if k in known})
         for seg in cfg.get("segments", [])
-    ]
+    ]  # fmt: skip
     events = [
         {"t": e.t - t_zero, "level": e.level, "text": e.text, "kind": e.kind} for e in d.events
     ]

@@ -374,15 +374,21 @@ def _problem_line(d: Damage, when) -> str:
 
 
 def _start_ns(metadata: dict, first_log_time: int | None, t: np.ndarray, problems: list) -> int:
-    """The run's wall-clock start: from the metadata, else from the first tick, whose log
-    time is the start plus its robot time."""
+    """The run's wall-clock start: from the metadata, checked against the first tick, whose
+    log time is the start plus its robot time (the metadata record has no CRC)."""
+    derived = None
+    if first_log_time is not None and len(t) and np.isfinite(t[0]):
+        derived = first_log_time - round(float(t[0]) * 1e9)
     try:
-        return int(metadata["start_time_ns"])
+        stored = int(metadata["start_time_ns"])
     except (KeyError, ValueError):
-        pass
-    if first_log_time is not None and len(t):
-        problems.append("start_time_ns unreadable in the metadata: taken from the first tick")
-        return first_log_time - round(float(t[0]) * 1e9)
+        stored = None
+    if stored is not None and (derived is None or stored == derived):
+        return stored
+    if derived is not None:
+        how = "unreadable" if stored is None else "disagrees with the ticks' log times"
+        problems.append(f"start_time_ns in the metadata {how}: taken from the first tick")
+        return derived
     problems.append("start_time_ns unreadable in the metadata and no tick: times are log times")
     return 0
 
