@@ -397,3 +397,18 @@ def test_a_robot_name_too_long_for_the_file_system_is_no_robot_file(tmp_path):
         p.write_text(f"kind: velocity\nrobot: {name}\nsegments: [{{duration: 1}}]\n")
         with pytest.raises(InputError, match="no robot file"):
             load_mission(p)
+
+
+def test_a_waypoint_on_a_straight_run_gets_the_arc_length_of_its_own_run():
+    # the path passes (2, 0) twice; each waypoint there is where the path is at that time. (It
+    # was the nearest straight piece, found by scanning all of them: wrong for the second pass,
+    # and quadratic in the number of waypoints.)
+    from trotcli.mission.references import Polyline
+
+    pts = [(0.0, 0.0), (2.0, 0.0), (4.0, 0.0), (4.0, 2.0), (2.0, 2.0), (2.0, 1.0), (2.0, 0.0)]
+    pts += [(2.0, -1.0), (2.0, -2.0)]
+    p = Polyline(pts, 0.3, 0.2)
+    s = p.waypoint_s
+    assert s[1] == pytest.approx(2.0)
+    assert s[5] < s[6] < s[7] and s[7] - s[6] == pytest.approx(1.0)
+    assert s[6] > 6.0  # the second pass, after the loop

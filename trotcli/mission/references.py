@@ -124,29 +124,40 @@ class Polyline(Path):
         pieces: list[tuple[tuple, int]] = []
         self.cuts = [0.0] * len(points)  # m, how far each corner's fillet starts before it
         start, start_i = points[0], 0
+        # waypoints on a straight run: (i, distance from the run's start), until its line is made
+        on_run: list[tuple[int, float]] = []
+        on_line: dict[int, tuple[int, float]] = {}  # i -> (index in pieces, distance along it)
         for i in range(1, len(points) - 1):
             p0, p1, p2 = points[i - 1], points[i], points[i + 1]
             h0 = atan2(p1[1] - p0[1], p1[0] - p0[0])
             h1 = atan2(p2[1] - p1[1], p2[0] - p1[0])
             turn = wrap(h1 - h0)
             if abs(turn) < 1e-9:  # no corner: the line just goes on
+                on_run.append((i, hypot(p1[0] - start[0], p1[1] - start[1])))
                 continue
             cut = radius * abs(tan(0.5 * turn))
             self.cuts[i] = cut
             a = (p1[0] - cut * cos(h0), p1[1] - cut * sin(h0))
             b = (p1[0] + cut * cos(h1), p1[1] + cut * sin(h1))
             pieces.append((("line", start, a), start_i))
+            on_line.update((j, (len(pieces) - 1, d)) for j, d in on_run)
+            on_run = []
             side = 1.0 if turn > 0 else -1.0  # centre to the left for a left turn
             c = (a[0] - side * radius * sin(h0), a[1] + side * radius * cos(h0))
             pieces.append((("arc", c, radius, atan2(a[1] - c[1], a[0] - c[0]), turn), i))
             start, start_i = b, i
         pieces.append((("line", start, points[-1]), start_i))
+        on_line.update((j, (len(pieces) - 1, d)) for j, d in on_run)
         self.pieces, self.lengths, owners = [], [], []
+        before = []  # arc length where each of `pieces` starts (dropped ones too: length 0)
+        total = 0.0
         for pc, owner in pieces:
             if pc[0] == "line":
                 length = hypot(pc[2][0] - pc[1][0], pc[2][1] - pc[1][1])
             else:
                 length = pc[2] * abs(pc[4])
+            before.append(total)
+            total += length
             if length > 1e-12:
                 self.pieces.append(pc)
                 self.lengths.append(length)
@@ -162,23 +173,8 @@ class Polyline(Path):
         for k, (pc, owner) in enumerate(zip(self.pieces, owners, strict=True)):
             if pc[0] == "arc":
                 self.waypoint_s[owner] = self.cum[k] + 0.5 * self.lengths[k]
-        for i in range(1, len(points) - 1):  # a waypoint on a straight run lies on a line
-            if self.cuts[i] == 0.0:
-                self.waypoint_s[i] = self._on_line(points[i])
-
-    def _on_line(self, p: tuple[float, float]) -> float:
-        """Arc length of a point that lies on one of the path's straight pieces."""
-        best, best_e = 0.0, float("inf")
-        for k, pc in enumerate(self.pieces):
-            if pc[0] != "line":
-                continue
-            (x0, y0), (x1, y1) = pc[1], pc[2]
-            L = self.lengths[k]
-            u = min(max(((p[0] - x0) * (x1 - x0) + (p[1] - y0) * (y1 - y0)) / L, 0.0), L)
-            e = hypot(x0 + (x1 - x0) * u / L - p[0], y0 + (y1 - y0) * u / L - p[1])
-            if e < best_e:
-                best, best_e = self.cum[k] + u, e
-        return best
+        for i, (k, d) in on_line.items():  # a waypoint on a straight run lies on its line
+            self.waypoint_s[i] = min(before[k] + d, self.length)
 
     def _locate(self, s: float):
         d = min(max(s * self.speed, 0.0), self.length)
