@@ -8,7 +8,7 @@ Pure: arrays in, numbers out. `trot analyze` writes the nested form as JSON (sch
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -18,6 +18,9 @@ from trotcli.mission.velocity import Segment
 
 SCHEMA = "trot.analysis/1"
 AXES = ("vx", "vy", "omega")
+# How the UDP backend's start-up warning (an event of kind "backend") begins when nothing
+# measures the trunk's world position and velocity (--pose-source none): it reports zeros.
+NO_POSE_SOURCE = "no pose source"
 
 
 @dataclass
@@ -64,16 +67,17 @@ def velocity_metrics(d: RunData) -> dict:
     out = {"segments": []}
     results = segment_results(d.segments, d.t, d.v_body, d.xy)
     prev = (0.0, 0.0, 0.0)
-    drift = 0.0
+    drift = None  # no held zero-command segment (or no measured velocity): nothing measured it
     for seg, r in zip(d.segments, results, strict=True):
         a, b = r.window
         w = (d.t >= a) & (d.t <= b)
+        steady = w.any() and any(x == x for x in r.achieved)
         entry = {
             "name": seg.name,
             "start": seg.start,
             "duration": seg.duration,
-            "window": [a, b] if w.any() and r.achieved[0] == r.achieved[0] else None,
-            "distance": r.distance,
+            "window": [a, b] if steady else None,
+            "distance": _num(r.distance),
         }
         for i, axis in enumerate(AXES):
             c, got = r.commanded[i], r.achieved[i]
@@ -87,8 +91,9 @@ def velocity_metrics(d: RunData) -> dict:
                 "rmse": _num(rmse) if got == got else None,
                 "rise_time": rise_time(d.t, d.v_body[:, i], seg.start, seg.end, prev[i], c),
             }
-        if all(v == 0.0 for v in r.commanded) and r.achieved[0] == r.achieved[0]:
-            drift = max(drift, math.hypot(r.achieved[0], r.achieved[1]))
+        speed = math.hypot(r.achieved[0], r.achieved[1])
+        if all(v == 0.0 for v in r.commanded) and speed == speed:
+            drift = speed if drift is None else max(drift, speed)
         out["segments"].append(entry)
         prev = r.commanded
     out["drift"] = drift
@@ -119,10 +124,35 @@ def timing_metrics(d: RunData) -> dict:
     }
 
 
+def pose_measured(events: list[dict]) -> bool:
+    """Whether the trunk's world position and velocity were measured (by the simulator, a
+    motion-capture stream or odometry): not when the run says it had no pose source."""
+    return not any(
+        e.get("kind") == "backend" and str(e.get("text", "")).startswith(NO_POSE_SOURCE)
+        for e in events
+    )
+
+
+def unmeasured_as_nan(d: RunData) -> RunData:
+    """``d`` with what nothing measured as NaN, so that every metric of it is null (and "—" in
+    tables) instead of the zeros a backend without a pose source reports: without one, the
+    trunk's position and horizontal velocity (and so the tracked point's x, y) are unknown;
+    the yaw and the yaw rate still come from the IMU."""
+    if pose_measured(d.events):
+        return d
+    v, X = d.v_body.copy(), d.X.copy()
+    v[:, :2] = np.nan
+    X[:, :2] = np.nan
+    return replace(d, v_body=v, X=X, xy=np.full_like(d.xy, np.nan))
+
+
 def compute(d: RunData) -> dict:
-    """The nested metrics dict (JSON-ready)."""
+    """The nested metrics dict (JSON-ready). Values nothing measured are None."""
+    measured = pose_measured(d.events)
+    d = unmeasured_as_nan(d)
     m: dict = {
         "status": d.status,
+        "pose_measured": measured,
         "fell": int(d.status == "fell"),
         "mission_time": float(d.t[-1]) if len(d.t) else 0.0,
         "timing": timing_metrics(d),
@@ -161,7 +191,8 @@ def flatten(m: dict) -> dict[str, float]:
                 flat[f"tracking.{axis}.{stat}"] = v
     vel = m.get("velocity")
     if vel:
-        flat["velocity.drift"] = vel["drift"]
+        if vel["drift"] is not None:
+            flat["velocity.drift"] = vel["drift"]
         for seg in vel["segments"]:
             for axis in AXES:
                 for stat, v in seg[axis].items():

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from trotcli.analysis.metrics import RunData
+from trotcli.analysis.metrics import RunData, unmeasured_as_nan
 from trotcli.analysis.tracking import tracking_errors
 
 
@@ -22,6 +22,7 @@ def plot_runs(runs: list[tuple[str, RunData]], path: Path) -> None:
     )
     top, err, vel, yaw = axes
     for name, d in runs:
+        d = unmeasured_as_nan(d)  # not drawn as the zeros a backend reports for them
         top.plot(d.xy[:, 0], d.xy[:, 1], lw=0.8, alpha=0.5, label=f"{name}: trunk")
         if np.isfinite(d.X).any():
             top.plot(d.X_ref[:, 0], d.X_ref[:, 1], "k--", lw=1.0, label=f"{name}: reference")

@@ -25,9 +25,12 @@ def format_table(headers: list[str], rows: list[list[str]]) -> str:
     return "\n".join([line(headers), sep, *(line(r) for r in rows)])
 
 
+NOT_MEASURED = "—"  # a value nothing measured (null in the JSON)
+
+
 def f(x, nd: int = 3, sign: bool = True) -> str:
     if x is None or x != x:
-        return "-"
+        return NOT_MEASURED
     return f"{x:+.{nd}f}" if sign else f"{x:.{nd}f}"
 
 
@@ -40,7 +43,7 @@ def velocity_table(vel: dict, detail: bool = False) -> str:
             row += [f(a["commanded"], 2), f(a["achieved"])]
             if detail:
                 row += [f(a["rmse"], 3, False), f(a["rise_time"], 2, False)]
-        row.append(f"{seg['distance']:.2f}")
+        row.append(f(seg["distance"], 2, False))
         rows.append(row)
     headers = ["segment", "dur s"]
     for axis in ("vx", "vy", "w"):
@@ -69,14 +72,28 @@ def tracking_table(tracking: dict) -> str:
     return format_table(["error", "rms", "max |e|", "at t s", "p95 |e|", "mean", "std"], rows)
 
 
+def drift_line(m: dict) -> str:
+    drift = m["velocity"]["drift"]
+    if drift is not None:
+        return f"drift under a zero command: {drift:.3f} m/s"
+    why = "no pose source" if not m.get("pose_measured", True) else "no held zero command"
+    return f"drift under a zero command: {NOT_MEASURED} (not measured: {why})"
+
+
 def format_metrics(m: dict, *, detail: bool = False) -> str:
     """The body of a run's report: velocity segments and/or tracking errors, then health."""
     parts = []
+    if not m.get("pose_measured", True):
+        parts += [
+            f"no pose source: the trunk's position and horizontal velocity were not measured "
+            f"({NOT_MEASURED}); the yaw rate was (IMU)",
+            "",
+        ]
     if "velocity" in m:
         parts += [
             "steady state (second half of each held segment), body frame:",
             velocity_table(m["velocity"], detail),
-            f"drift under a zero command: {m['velocity']['drift']:.3f} m/s",
+            drift_line(m),
         ]
     if "tracking" in m:
         if parts:

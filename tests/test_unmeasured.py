@@ -1,0 +1,137 @@
+"""A value nothing measured is shown as such: "—" in every table, null in the JSON.
+
+With ``--backend udp --pose-source none`` the backend reports the trunk's world position and
+velocity as zeros; the summary and the analysis printed those as measured 0.000 velocities and
+drift. The yaw rate still comes from the IMU and stays a number.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from trotcli.analysis.metrics import NO_POSE_SOURCE, RunData, compute, flatten
+from trotcli.analysis.report import NOT_MEASURED, comparison_table, format_metrics
+from trotcli.backends.emulator import Emulator
+from trotcli.cli.analyze import analyze_cmd
+from trotcli.mission.velocity import Segment
+
+ROOT = Path(__file__).resolve().parents[1]
+
+MISSION = """kind: velocity
+controller: {t_limp: 0.3, t_stand: 1.0, t_hold: 0.2}
+segments:
+  - {name: settle, duration: 0.8}
+  - {name: turn, duration: 1.2, vx: 0.2, omega: 0.4}
+"""
+
+
+def run_data(no_pose: bool) -> RunData:
+    """A 3 s velocity script: settle, then vx 0.3 with omega 0.2, measured as zeros for
+    position and velocity (as a backend without a pose source reports them)."""
+    t = np.arange(0, 3.0, 0.002)
+    moving = t >= 1.0
+    u = np.where(moving[:, None], [0.3, 0.0, 0.2], [0.0, 0.0, 0.0])
+    v = u.copy()
+    xy = np.zeros((len(t), 2))
+    if not no_pose:
+        xy[:, 0] = np.cumsum(v[:, 0]) * 0.002
+    else:
+        v[:, :2] = 0.0
+    segments = [
+        Segment("settle", 0.0, 1.0, (0.0, 0.0, 0.0), 0.0),
+        Segment("go", 1.0, 2.0, (0.3, 0.0, 0.2), 0.0),
+    ]
+    events = [{"t": -3.0, "level": "warning", "kind": "backend", "text": NO_POSE_SOURCE + ": ..."}]
+    return RunData(
+        t=t,
+        u=u,
+        v_body=v,
+        X=np.full((len(t), 3), np.nan),
+        X_ref=np.full((len(t), 3), np.nan),
+        xy=xy,
+        segments=segments,
+        events=events if no_pose else [],
+        duration=3.0,
+    )
+
+
+def test_unmeasured_velocities_are_null_and_dashes():
+    m = compute(run_data(no_pose=True))
+    assert m["pose_measured"] is False
+    go = m["velocity"]["segments"][1]
+    for axis in ("vx", "vy"):
+        assert {
+            k: go[axis][k] for k in ("achieved", "error", "abs_error", "rmse")
+        } == dict.fromkeys(("achieved", "error", "abs_error", "rmse"))
+        assert go[axis]["rise_time"] is None
+        assert go[axis]["commanded"] is not None  # the command is known
+    assert go["omega"]["achieved"] == pytest.approx(0.2)  # the IMU measured it
+    assert go["distance"] is None and m["velocity"]["drift"] is None
+    json.dumps(m, allow_nan=False)  # null, never NaN
+    flat = flatten(m)
+    assert "velocity.drift" not in flat and "velocity.go.vx.achieved" not in flat
+    assert flat["velocity.go.omega.achieved"] == pytest.approx(0.2)
+
+    text = format_metrics(m, detail=True)
+    assert "0.000" not in text.split("drift")[1]
+    assert f"drift under a zero command: {NOT_MEASURED} (not measured: no pose source)" in text
+    (row,) = [line for line in text.splitlines() if line.startswith("go ")]
+    cells = row.split()
+    assert cells[2:4] == ["+0.30", NOT_MEASURED]  # vx cmd, vx got
+    assert cells[-1] == NOT_MEASURED  # distance
+    table = comparison_table([("run", m)])
+    assert table.splitlines()[-1].split()[-3] == NOT_MEASURED  # drift
+
+
+def test_measured_run_keeps_its_numbers():
+    m = compute(run_data(no_pose=False))
+    assert m["pose_measured"] is True
+    assert m["velocity"]["segments"][1]["vx"]["achieved"] == pytest.approx(0.3)
+    assert m["velocity"]["drift"] == pytest.approx(0.0, abs=0.01)
+    assert m["velocity"]["segments"][1]["distance"] == pytest.approx(0.6, abs=0.01)
+
+
+def test_script_without_a_zero_command_has_no_drift():
+    d = run_data(no_pose=False)
+    d.segments = d.segments[1:]
+    m = compute(d)
+    assert m["velocity"]["drift"] is None
+    assert "(not measured: no held zero command)" in format_metrics(m)
+
+
+def test_udp_run_without_a_pose_source(robot, tmp_path):
+    """The real case: the summary after the run and `trot analyze` of its log."""
+    mission = tmp_path / "m.yaml"
+    mission.write_text(MISSION)
+    env = {**os.environ, "TROT_UDP_LOOPBACK_ONLY": "1"}
+    with Emulator(robot, port=0) as emu:
+        args = [sys.executable, "-m", "trotcli", "run", "-q", str(mission), "--out", str(tmp_path)]
+        args += ["--backend", "udp", "--robot-ip", "127.0.0.1", "--robot-port"]
+        args += [str(emu.address[1]), "--local-ip", "127.0.0.1", "--local-port", "0"]
+        args += ["--pose-source", "none", "--watchdog", "200"]
+        r = subprocess.run(args, capture_output=True, text=True, cwd=ROOT, timeout=120, env=env)
+    assert r.returncode == 0, r.stdout + r.stderr
+    summary = r.stdout
+    assert f"drift under a zero command: {NOT_MEASURED}" in summary
+    (row,) = [line for line in summary.splitlines() if line.startswith("turn ")]
+    assert row.split()[3] == NOT_MEASURED  # vx got
+    assert row.split()[7] != NOT_MEASURED  # w got: the IMU's yaw rate
+
+    (log,) = tmp_path.glob("*.mcap")
+    out = tmp_path / "m.json"
+    a = CliRunner().invoke(analyze_cmd, [str(log), "--json", str(out)])
+    assert a.exit_code == 0, a.output
+    assert f"drift under a zero command: {NOT_MEASURED}" in a.output
+    m = json.loads(out.read_text())["logs"][0]["metrics"]
+    turn = m["velocity"]["segments"][1]
+    assert turn["vx"]["achieved"] is None and turn["vy"]["rmse"] is None
+    assert turn["omega"]["achieved"] is not None
+    assert m["velocity"]["drift"] is None and m["pose_measured"] is False
