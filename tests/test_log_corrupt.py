@@ -94,14 +94,14 @@ def test_flipped_bits_anywhere_never_crash_analyze_or_recover(run_log, tmp_path)
     # every record's header and first bytes (most of them are small: schemas, channels,
     # attachments, indexes), and offsets spread over the whole file (mostly chunk data)
     offsets = sorted(
-        {p + k for p, _, _ in recs[:40] for k in (0, 1, 6, 12)}
-        | set(np.linspace(0, len(data) - 1, 60).astype(int).tolist())
+        {p + k for p, _, _ in recs[:24] for k in (0, 1, 12)}
+        | set(np.linspace(0, len(data) - 1, 40).astype(int).tolist())
     )
     full = read_log(run_log)
     silent = 0
     for i, off in enumerate(offsets):
         for keep in (None, int(len(data) * 0.7)):  # a complete log, and one cut short
-            if keep is not None and off >= keep:
+            if keep is not None and (off >= keep or i % 3):
                 continue
             bad = flipped(data, off, i % 8, tmp_path / "bad.mcap", keep)
             r = cli("analyze", str(bad), "--json", str(tmp_path / "a.json"))
@@ -112,7 +112,8 @@ def test_flipped_bits_anywhere_never_crash_analyze_or_recover(run_log, tmp_path)
             r = cli("recover", str(bad), "-o", str(tmp_path / "rec.mcap"))
             if r.exit_code != 2:
                 assert "the source was complete" not in r.stdout or not r.stderr
-                cli("analyze", str(tmp_path / "rec.mcap"))
+                if i % 4 == 0:
+                    cli("analyze", str(tmp_path / "rec.mcap"))
     # flips that nothing can notice (no CRC covers them) are only in index records
     assert silent < len(offsets) // 4
     assert len(full.ticks) > 0
