@@ -114,14 +114,20 @@ def test_special_files_are_refused_before_reading(tmp_path):
     (tmp_path / "dir.yaml").mkdir()
     with open(tmp_path / "big.yaml", "wb") as f:  # 50 MB, sparse: refused by its size alone
         f.truncate(50 * 1024 * 1024)
-    for name, needle in [
-        ("zero.yaml", "is a device"),
-        ("fifo.yaml", "is a FIFO"),
-        ("dir.yaml", "is a directory"),
-        ("big.yaml", f"at most {MAX_BYTES // 1024} KiB"),
-    ]:
-        for verb in ("validate", "run", "check"):
-            assert_one_line_error(trot(verb, str(tmp_path / name)), needle)
+    cases = {
+        "zero.yaml": "is a device",
+        "fifo.yaml": "is a FIFO",
+        "dir.yaml": "is a directory",
+        "big.yaml": f"at most {MAX_BYTES // 1024} KiB",
+    }
+    r = trot("validate", *(str(tmp_path / n) for n in cases))  # one line for each
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    lines = r.stderr.splitlines()
+    assert len(lines) == len(cases), r.stderr[:2000]
+    for line, (n, needle) in zip(lines, cases.items(), strict=True):
+        assert line.startswith(f"trot: error: {tmp_path / n}: ") and needle in line, line
+    for verb, n in [("run", "dir.yaml"), ("check", "dir.yaml"), ("run", "zero.yaml")]:
+        assert_one_line_error(trot(verb, str(tmp_path / n)), cases[n])
     not_utf8 = tmp_path / "latin1.yaml"
     not_utf8.write_bytes(b"kind: velocity\nname: caf\xe9\n")
     with pytest.raises(InputError, match=r":2: not UTF-8"):
@@ -412,3 +418,56 @@ def test_a_waypoint_on_a_straight_run_gets_the_arc_length_of_its_own_run():
     assert s[1] == pytest.approx(2.0)
     assert s[5] < s[6] < s[7] and s[7] - s[6] == pytest.approx(1.0)
     assert s[6] > 6.0  # the second pass, after the loop
+
+
+NUMBERS = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.floats(min_value=-3, max_value=3),
+    st.sampled_from([0, 1e-300, 1e-9, 1e300, 10**400, -1, 0.5, 2, 40, 90]),
+)
+
+
+@settings(max_examples=FUZZ_EXAMPLES, deadline=None, suppress_health_check=list(HealthCheck))
+@given(
+    st.lists(
+        st.fixed_dictionaries(
+            {"duration": NUMBERS},
+            optional={"vx": NUMBERS, "vy": NUMBERS, "omega": NUMBERS, "ramp": NUMBERS},
+        ),
+        min_size=1,
+        max_size=6,
+    )
+)
+def test_fuzz_velocity_scripts_with_any_numbers(segments):
+    _check_load(yaml.safe_dump({"kind": "velocity", "segments": segments}))
+
+
+@settings(max_examples=FUZZ_EXAMPLES, deadline=None, suppress_health_check=list(HealthCheck))
+@given(
+    st.sampled_from(["lemniscate", "circle", "line"]),
+    st.fixed_dictionaries(
+        {},
+        optional={
+            "center": st.lists(NUMBERS, min_size=2, max_size=2),
+            "size": NUMBERS,
+            "period": NUMBERS,
+            "radius": NUMBERS,
+            "laps": NUMBERS,
+            "start": st.lists(NUMBERS, min_size=2, max_size=2),
+            "end": st.lists(NUMBERS, min_size=2, max_size=2),
+            "speed": NUMBERS,
+        },
+    ),
+    st.fixed_dictionaries(
+        {},
+        optional={
+            "soft_start": NUMBERS,
+            "yaw": NUMBERS,
+            "tracker": st.fixed_dictionaries(
+                {}, optional={"K": NUMBERS, "rate": NUMBERS, "lead_in": NUMBERS}
+            ),
+        },
+    ),
+)
+def test_fuzz_curves_with_any_numbers(ctype, curve, top):
+    _check_load(yaml.safe_dump({"kind": "curve", "curve": {"type": ctype, **curve}, **top}))
