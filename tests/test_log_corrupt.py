@@ -224,3 +224,15 @@ def test_replay_of_a_cut_short_log_compares_the_ticks_it_has(run_log, tmp_path):
     r = cli("replay", str(short), "--out", str(tmp_path / "replay"))
     assert r.exit_code == 0, r.output
     assert f"reproduced exactly: {n} ticks" in r.stdout and "cut short" in r.stdout
+
+
+def test_replay_of_a_damaged_log_compares_the_ticks_around_the_gap(run_log, tmp_path):
+    data = run_log.read_bytes()
+    _, first, last = chunk_data_range(data, 2)
+    bad = flipped(data, (first + last) // 2, 3, tmp_path / "bad.mcap")
+    d = read_log(bad)
+    assert d.corrupt and 0 < len(d.ticks) < len(read_log(run_log).ticks)
+    r = cli("replay", str(bad), "--out", str(tmp_path / "replay"))
+    assert r.exit_code == 0, r.output
+    assert f"reproduced exactly: {len(d.ticks)} ticks" in r.stdout and "damaged" in r.stdout
+    assert "trot: warning:" in r.stderr

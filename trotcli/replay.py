@@ -43,6 +43,14 @@ def _mission_of(d):
     return mission_from_text(d.mission_text, d.mission_name or "mission.yaml", robot)
 
 
+def _seed_of(d) -> int:
+    try:
+        return int(d.metadata.get("seed") or 0)
+    except ValueError:
+        raise LogError(f"{d.path}: the logged seed {d.metadata['seed'][:20]!r} is not a "
+                       "number: cannot replay") from None  # fmt: skip
+
+
 def compare_ticks(a, b, partial: bool = False) -> Comparison:
     """Are two logs' tick streams (state and command, every field) exactly equal?
 
@@ -63,8 +71,9 @@ def compare_ticks(a, b, partial: bool = False) -> Comparison:
     worst_k = n
     for f in TICK.fields:
         x, y = getattr(a, f.name)[ia], getattr(b, f.name)[ib]
-        x2 = x.reshape(n, -1).astype(float)
-        y2 = y.reshape(n, -1).astype(float)
+        width = int(np.prod(x.shape[1:]))
+        x2 = x.reshape(n, width).astype(float)
+        y2 = y.reshape(n, width).astype(float)
         same = (x2 == y2) | (np.isnan(x2) & np.isnan(y2))
         bad = np.where(~same.all(axis=1))[0]
         if len(bad) and bad[0] < worst_k:
@@ -81,7 +90,9 @@ def replay_mission(src: Path, out_dir: Path) -> tuple[Path, Comparison, str]:
     """Re-run the logged mission with the logged robot, configuration and seed."""
     d = read_log(src)
     m = _mission_of(d)
-    seed = int(d.metadata.get("seed") or 0)
+    if len(d.ticks) == 0:
+        raise LogError(f"{src}: the log holds no ticks to compare a replay with")
+    seed = _seed_of(d)
     dst = log_path(out_dir, f"{m.name}-replay")
     log = open_run_log(
         dst,
@@ -126,7 +137,7 @@ def replay_commands(src: Path, out_dir: Path) -> Path:
     if len(tk) == 0:
         raise ValueError(f"{src}: no ticks to replay")
     n = commands_before_gap(tk.t)
-    seed = int(d.metadata.get("seed") or 0)
+    seed = _seed_of(d)
     dst = log_path(out_dir, f"{m.name}-commands")
     be = PyBulletBackend(m.robot, seed=seed)
     w, x, y, z = tk.quat[0]
