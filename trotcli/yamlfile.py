@@ -229,7 +229,8 @@ def parse_yaml(text: str, path: str | Path) -> LineDict:
         raise
     except (ValueError, OverflowError, TypeError, RecursionError, MemoryError) as exc:
         # the constructors' own errors (an integer of 5000 digits, a malformed timestamp)
-        raise InputError(path, None, "", f"invalid YAML: {type(exc).__name__}: {exc}") from None
+        why = "a number too long to read" if "digits" in str(exc) else f"{exc}"
+        raise InputError(path, None, "", f"invalid YAML: {why}") from None
     if not isinstance(data, LineDict):
         raise InputError(path, 1, "", "the file must be a YAML mapping (key: value lines)")
     return data
@@ -281,11 +282,20 @@ def _as_float(value: int | float) -> float:
         return math.inf if value > 0 else -math.inf
 
 
-def finite(value: Any) -> bool:
-    """Is ``value`` a number (not a bool) that is finite as a float?"""
+def as_number(value: Any) -> float | None:
+    """``value`` as a float if it is a number (not a bool), else None. YAML 1.1 reads ``1e-6``
+    and ``1.0e7`` (no sign in the exponent) as strings: those count as numbers too."""
+    if isinstance(value, str) and _SCIENTIFIC.fullmatch(value):
+        return float(value)
     if isinstance(value, bool) or not isinstance(value, int | float):
-        return False
-    return math.isfinite(_as_float(value))
+        return None
+    return _as_float(value)
+
+
+def finite(value: Any) -> bool:
+    """Is ``value`` a number (see :func:`as_number`) that is finite?"""
+    v = as_number(value)
+    return v is not None and math.isfinite(v)
 
 
 class Section:
@@ -405,12 +415,10 @@ class Section:
             self._seen.add(key)
             return default
         value = self.raw(key)
-        ok = isinstance(value, list) and len(value) == n
-        ok = ok and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
-        if not ok or not all(math.isfinite(_as_float(v)) for v in value):
+        if not (isinstance(value, list) and len(value) == n and all(finite(v) for v in value)):
             u = f" ({unit})" if unit else ""
             raise self.error(key, f"must be a list of {n} finite numbers{u}, got {brief(value)}")
-        out = tuple(float(v) for v in value)
+        out = tuple(as_number(v) for v in value)
         if bound is not None and any(abs(v) > bound for v in out):
             u = f" {unit}" if unit else ""
             raise self.error(key, f"must be within ±{bound:g}{u}, got {brief(value)}")
