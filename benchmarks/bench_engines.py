@@ -146,8 +146,9 @@ def sim_to_sim(jobs: int) -> None:
             v2, ok2 = got_mj.get(exp.metric, (None, False))
             mark = f"{'ok' if ok else 'FAIL'}/{'ok' if ok2 else 'FAIL'}"
             rows.append(("", exp.metric, _bound(exp), _fmt(v), _fmt(v2), mark))
-        if mj.reason and mj.status != "done":
-            rows.append(("", "mujoco ended", "", "", mj.reason, ""))
+        for e, r in ((e, res[(p, e)]) for e in ENGINES):
+            if r.status != "done":
+                rows.append(("", f"{e} ended", "", "", r.error, ""))
     widths = [max(len(str(r[i])) for r in rows) for i in range(len(rows[0]))]
     for r in rows:
         print("  ".join(str(c).ljust(w) for c, w in zip(r, widths, strict=True)).rstrip())
@@ -167,16 +168,17 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=1, help="processes for the sim-to-sim table")
     args = ap.parse_args()
     ratios = []
-    for _ in range(args.pairs):
+    for _ in range(max(0, args.pairs)):
         pb, mj = pair(args.turn)
         ratios.append(mj / pb)
         print(f"PyBullet {pb:.2f}x  MuJoCo {mj:.2f}x  MuJoCo/PyBullet {mj / pb:.3f}", flush=True)
-    print(
-        f"logged lemniscate, taking turns every {args.turn} ticks: MuJoCo/PyBullet median "
-        f"{statistics.median(ratios):.3f} over {len(ratios)} pairs (min {min(ratios):.3f}, "
-        f"max {max(ratios):.3f}); factors are lower than in a run alone (cold caches each turn)",
-        flush=True,
-    )
+    if ratios:
+        print(
+            f"logged lemniscate, taking turns every {args.turn} ticks: MuJoCo/PyBullet median "
+            f"{statistics.median(ratios):.3f} over {len(ratios)} pairs (min {min(ratios):.3f}, "
+            f"max {max(ratios):.3f}); factors are lower than in a run alone (cold caches)",
+            flush=True,
+        )
     if not args.no_table:
         sim_to_sim(args.jobs)
 
