@@ -135,3 +135,7 @@ def test_udp_run_without_a_pose_source(robot, tmp_path):
     assert turn["vx"]["achieved"] is None and turn["vy"]["rmse"] is None
     assert turn["omega"]["achieved"] is not None
     assert m["velocity"]["drift"] is None and m["pose_measured"] is False
+    # A wall-clock loop's timing fields are documented too (only a robot run has them).
+    doc = (ROOT / "docs" / "analysis-json.md").read_text()
+    assert m["timing"]["source"] == "wall clock"
+    assert [k for k in m["timing"] if f"`{k}`" not in doc] == []

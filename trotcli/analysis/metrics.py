@@ -21,6 +21,9 @@ AXES = ("vx", "vy", "omega")
 # How the UDP backend's start-up warning (an event of kind "backend") begins when nothing
 # measures the trunk's world position and velocity (--pose-source none): it reports zeros.
 NO_POSE_SOURCE = "no pose source"
+# Every status the schema lists (docs/analysis-json.md); "incomplete": no event says how the
+# run ended. Nothing else reaches the JSON or a table.
+STATUSES = ("done", "fell", "tripped", "aborted", "incomplete")
 
 
 @dataclass
@@ -150,10 +153,11 @@ def compute(d: RunData) -> dict:
     """The nested metrics dict (JSON-ready). Values nothing measured are None."""
     measured = pose_measured(d.events)
     d = unmeasured_as_nan(d)
+    status = d.status if d.status in STATUSES else "incomplete"
     m: dict = {
-        "status": d.status,
+        "status": status,
         "pose_measured": measured,
-        "fell": int(d.status == "fell"),
+        "fell": int(status == "fell"),
         "mission_time": float(d.t[-1]) if len(d.t) else 0.0,
         "timing": timing_metrics(d),
         "safety": {
