@@ -12,10 +12,11 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
-from trotcli.analysis.metrics import STATUSES, RunData, compute
+from trotcli.analysis.metrics import STATUSES, RunData, compute, flatten
 from trotcli.cli.analyze import analyze_cmd
 from trotcli.log import recover
 from trotcli.log.synthetic import write_synthetic
+from trotcli.mission.expect import known_metric
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC = (ROOT / "docs" / "analysis-json.md").read_text()
@@ -97,6 +98,20 @@ def test_every_field_and_status_is_documented(logs, tmp_path):
     recovered = by_log["line-recovered.mcap"]
     assert recovered["cut_short"] is True and recovered["metrics"]["status"] == "incomplete"
     assert by_log["line-cut.mcap"]["truncated"] is True
+
+
+def test_every_flat_name_a_run_has_can_be_expected(logs, tmp_path):
+    """What the JSON reports, a mission's expect: block can bound (and the doc names)."""
+    out = tmp_path / "two.json"
+    r = CliRunner().invoke(analyze_cmd, [str(logs[0]), str(logs[4]), "--json", str(out)])
+    assert r.exit_code == 0, r.output
+    for entry in json.loads(out.read_text())["logs"]:
+        m, kind = entry["metrics"], entry["mission"]["kind"]
+        segments = [s["name"] for s in m.get("velocity", {}).get("segments", [])]
+        flat = flatten(m)
+        assert any(name.startswith(("tracking.", "velocity.")) for name in flat)
+        unknown = {n: why for n in flat if (why := known_metric(n, kind, segments))}
+        assert unknown == {}
 
 
 def test_an_unknown_status_never_reaches_the_json():

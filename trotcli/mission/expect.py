@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 from trotcli.yamlfile import Section
 
-TRACK_AXES = ("x", "y", "yaw", "cross", "along")
+TRACK_AXES = ("x", "y", "yaw", "position", "cross", "along")
 TRACK_STATS = ("rms", "mean", "median", "std", "p95", "max", "t_max")
 VEL_AXES = ("vx", "vy", "omega")
 VEL_STATS = ("commanded", "achieved", "error", "abs_error", "rmse", "rise_time")
