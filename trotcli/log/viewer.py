@@ -102,7 +102,7 @@ def blueprint(bounds: Bounds | None = None) -> rrb.Blueprint:
     """The layout: the robot in the world on the left, events under it, plots on the right.
 
     ``bounds``: the ground area the 3D view's camera frames, from above at an angle (the
-    paths of :func:`path_bounds`); None leaves the camera to Rerun, which looks at the whole
+    paths of :meth:`CheckedLog.bounds`); None leaves the camera to Rerun, which looks at the whole
     scene from afar.
 
     Views, by name (class): "Robot (world)" (Spatial3DView in frame ``world``: the URDF model
@@ -464,8 +464,3 @@ def _planar_points(act: pa.Array) -> pa.Array:
 
 def _lines(names: list[str], colors: list[tuple[int, int, int]]) -> rr.SeriesLines:
     return rr.SeriesLines(names=names, colors=colors, widths=[1.5] * len(names))
-
-
-def _first_line(exc: BaseException) -> str:
-    text = str(exc).strip()
-    return text.splitlines()[0] if text else type(exc).__name__
