@@ -18,8 +18,10 @@ see README "Missions". Every problem is an InputError naming the file, the line 
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from trotcli.mission.expect import Expectation, parse_expect
 from trotcli.mission.feasibility import check_feasible
@@ -35,6 +37,7 @@ from trotcli.mission.velocity import Segment, VelocityScript, limit_rates
 from trotcli.robot import Robot, resolve_robot, with_overrides
 from trotcli.yamlfile import (
     InputError,
+    LineDict,
     Section,
     as_number,
     brief,
@@ -92,15 +95,81 @@ class Mission:
         return self.reference.duration if self.reference is not None else 0.0
 
 
-def load_mission(path: str | Path, robot: Robot | None = None) -> Mission:
+def load_mission(
+    path: str | Path,
+    robot: Robot | None = None,
+    *,
+    engine: str | None = None,
+    sim_overrides: Mapping[str, Any] | None = None,
+) -> Mission:
     """Read, validate and resolve a mission file (and its robot).
 
     ``robot`` replaces the robot the file names (a log's resolved robot, for replay): the
     file's controller and sim overrides are applied to it again, which changes nothing.
+    ``engine``: the simulator engine the mission will run on; its controller overrides
+    (trotcli.backends.engine_robot) apply to the robot file's values, the mission's own win.
+    ``sim_overrides``: dotted `sim:` keys (``friction``, ``payload.mass``) and values merged
+    into the file's `sim:` block before it is validated, as if the file said them (a sweep's
+    cell). A value may be a :class:`SimOverride`: an error about it then names where the value
+    came from (the sweep file's line and field), not the mission file.
     """
     path = Path(path)
     data, text = read_yaml(path)
-    return _load(data, text, path, robot)
+    if not sim_overrides:
+        return _load(data, text, path, robot, engine)
+    origins = _merge_sim(data, sim_overrides)
+    try:
+        return _load(data, text, path, robot, engine)
+    except InputError as exc:
+        raise _from_override(exc, origins, path) from None
+
+
+@dataclass(frozen=True)
+class SimOverride:
+    """A `sim:` value given from outside the mission file, and where it was written."""
+
+    value: Any
+    path: str  # the file that gave it (a sweep)
+    line: int
+    field: str  # its field there (axes[0].values[1])
+
+
+def _merge_sim(data: LineDict, overrides: Mapping[str, Any]) -> dict[str, SimOverride]:
+    """Write the overrides into the document's `sim:` mapping (created if absent); returns
+    the mission field of each (``sim.payload.mass``) -> its origin, for errors."""
+    origins: dict[str, SimOverride] = {}
+    if not isinstance(data.get("sim", {}), dict):
+        return origins  # the mission's own error (sim: must be a mapping) is the one to see
+    for dotted, given in overrides.items():
+        value = given.value if isinstance(given, SimOverride) else given
+        node = data.setdefault("sim", _line_dict(data.key_lines.get("sim", data.line)))
+        keys = dotted.split(".")
+        for key in keys[:-1]:
+            child = node.get(key)
+            if not isinstance(child, dict):
+                child = node[key] = _line_dict(getattr(node, "line", 0))
+            node = child
+        node[keys[-1]] = value
+        if isinstance(given, SimOverride):
+            origins["sim." + dotted] = given
+    return origins
+
+
+def _line_dict(line: int) -> LineDict:
+    d = LineDict()
+    d.line, d.key_lines = line, {}
+    return d
+
+
+def _from_override(exc: InputError, origins: dict[str, SimOverride], path: Path) -> InputError:
+    """``exc`` restated at the override's origin if it is about an overridden field (or a
+    field under it); otherwise ``exc`` itself."""
+    for fld, o in origins.items():
+        # about the field, a field under it, or a mapping the override created (an unknown key)
+        under = exc.field.startswith((fld + ".", fld + "[")) or fld.startswith(exc.field + ".")
+        if exc.field == fld or under:
+            return InputError(o.path, o.line, o.field, f"{exc.message} ({fld} of {path})")
+    return exc
 
 
 def mission_from_text(text: str, label: str, robot: Robot) -> Mission:
@@ -109,7 +178,7 @@ def mission_from_text(text: str, label: str, robot: Robot) -> Mission:
     return _load(data, text, Path(label), robot)
 
 
-def _load(data, text: str, path: Path, given: Robot | None) -> Mission:
+def _load(data, text: str, path: Path, given: Robot | None, engine: str | None = None) -> Mission:
     top = Section(data, path)
     name = _name(top, "name", path.stem)
     description = top.raw("description", "")
@@ -122,6 +191,10 @@ def _load(data, text: str, path: Path, given: Robot | None) -> Mission:
         path.parent,
         top.error("robot", f"no robot file '{robot_name}' (looked for robots/{robot_name}.yaml)"),
     )
+    if engine:
+        from trotcli.backends import engine_robot  # deferred: it imports the engine's module
+
+        robot = engine_robot(robot, engine)
     ctrl = top.section("controller") if top.has("controller") else None
     sim = top.section("sim") if top.has("sim") else None
     robot = with_overrides(robot, ctrl, sim)
