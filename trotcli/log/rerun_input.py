@@ -40,6 +40,9 @@ MAX_TRANSFORMS = 1_000  # transforms in one FrameTransforms (the A1 has 13)
 MAX_LINKS = 1_000  # links and joints in the URDF (the A1 has 21 and 20)
 MAX_EXTENT = 1e4  # m: any coordinate, size or radius the viewer would draw
 _BATCH = 4096  # fixed-layout messages checked at once (numpy)
+# Uncompressed bytes per chunk of the copy: about trot's own (~0.3 MB a second of robot time),
+# so that neither the copy nor Rerun reading it holds more than a chunk at a time.
+CHUNK_BYTES = 1 << 19
 
 
 @dataclass
@@ -152,7 +155,11 @@ class _Copier:
         if isinstance(rec, Header):
             # level 1: the copy lives for one view; compressing harder only costs time
             self.out = McapFile(
-                self.dst, profile=rec.profile, library=rec.library, level=1, exclusive=True
+                self.dst,
+                profile=rec.profile,
+                library=rec.library,
+                level=1,
+                exclusive=True,
             )
             return
         out = self.out
@@ -209,9 +216,12 @@ class _Copier:
             data = ch.check.message(ch, index, m, self)
         except _Bad as e:
             raise LogError(self.where(ch, index, m.log_time) + f": {e}") from None
-        assert self.out is not None
-        self.out.add(ch.out_id, m.log_time, data, m.sequence, m.publish_time)
+        out = self.out
+        assert out is not None
+        out.add(ch.out_id, m.log_time, data, m.sequence, m.publish_time)
         self.messages += 1
+        if out.chunk_bytes >= CHUNK_BYTES:  # the writer leaves chunking to its caller
+            out.flush_chunk()
 
     def where(self, ch: _Channel, index: int, log_time: int) -> str:
         t = ""
