@@ -200,3 +200,14 @@ def _messages(path: Path):
             topics[rec.id] = rec.topic
         elif isinstance(rec, RawMessage):
             yield rec, topics[rec.channel_id]
+
+
+def test_no_room_for_the_checked_copy_is_one_line(log, tmp_path, monkeypatch):
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "gone"))
+    r, out = export(log, tmp_path)
+    assert r.exit_code == 1, r.output
+    (line,) = r.output.strip().splitlines()
+    assert line.startswith(f"trot: error: {log}: could not write its checked copy for Rerun")
+    assert not out.exists()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import tempfile
 from pathlib import Path
 from typing import NoReturn
 
@@ -52,6 +53,10 @@ def view_cmd(log: Path, export: Path | None, url: str | None) -> None:
             _show(viewer, checked, log, export, url)
     except (LogError, ValueError) as exc:
         _fail(str(exc), EXIT_BAD_INPUT)
+    except OSError as exc:  # the copy for Rerun could not be written (a full /tmp, say)
+        where = exc.filename or tempfile.gettempdir()
+        why = exc.strerror or str(exc)
+        _fail(f"{log}: could not write its checked copy for Rerun in {where} ({why})", EXIT_FAILED)
 
 
 def _show(viewer, checked, log: Path, export: Path | None, url: str | None) -> None:
