@@ -12,6 +12,7 @@ from trotcli.cli.recover import recover_cmd
 from trotcli.cli.replay import replay_cmd
 from trotcli.cli.run import run_cmd
 from trotcli.cli.sim_robot import sim_robot_cmd
+from trotcli.cli.sweep import sweep_cmd
 from trotcli.cli.validate import validate_cmd
 from trotcli.cli.view import view_cmd
 
@@ -33,3 +34,4 @@ main.add_command(replay_cmd)
 main.add_command(recover_cmd)
 main.add_command(sim_robot_cmd)
 main.add_command(view_cmd)
+main.add_command(sweep_cmd)

@@ -1,0 +1,174 @@
+"""`trot sweep SWEEP.yaml`: missions over a grid of simulator settings, as CI pass/fail."""
+
+from __future__ import annotations
+
+import datetime as dt
+import os
+import shutil
+from pathlib import Path
+
+import click
+
+from trotcli.check import SharedStop
+from trotcli.cli.common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
+from trotcli.log.runlog import OutDirError, check_out_dir, log_bytes_needed
+from trotcli.runner import ignore_signals_while_exiting, restore_signals, stop_on_signals
+from trotcli.sweep.cells import build
+from trotcli.sweep.execute import run_cells, saved_results
+from trotcli.sweep.executor import ExecutorError
+from trotcli.sweep.heatmap import write_heatmaps
+from trotcli.sweep.junit import junit_xml, label
+from trotcli.sweep.progress import Progress
+from trotcli.sweep.report import document, table
+from trotcli.sweep.spec import load_sweep
+from trotcli.sweep.store import Store, write_json, write_text
+from trotcli.sweep.verdict import judge
+from trotcli.yamlfile import InputError
+
+
+def _cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:
+        return os.cpu_count() or 1
+
+
+def _bad(message: str) -> SystemExit:
+    click.echo(f"trot: error: {message}", err=True)
+    return SystemExit(EXIT_BAD_INPUT)
+
+
+@click.command("sweep")
+@click.argument("sweep_file", metavar="SWEEP", type=click.Path(path_type=Path))
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=None,
+    help="Output folder: cells/, logs/, sweep.json, junit.xml, heatmaps "
+    "[default: logs/sweep-NAME-TIME].",
+)
+@click.option(
+    "--jobs", "-j", type=click.IntRange(1, 256), default=None,
+    help="Cells run at once in local processes [default: the machine's cores].",
+)  # fmt: skip
+@click.option(
+    "--ray", "ray_address", is_flag=False, flag_value="auto", default=None, metavar="[ADDRESS]",
+    help="Run the cells as Ray tasks on an existing cluster (auto, HOST:PORT or "
+    "ray://HOST:PORT; needs pip install -e '.[ray]'). Give it after SWEEP, or as --ray=ADDRESS.",
+)  # fmt: skip
+@click.option("--resume", is_flag=True, help="Keep the cells already finished in --out.")
+@click.option(
+    "--junit", type=click.Path(dir_okay=False, path_type=Path), default=None,
+    help="Also write the JUnit XML here (it is always OUT/junit.xml).",
+)  # fmt: skip
+@click.option("--quiet", "-q", is_flag=True, help="No progress on stderr.")
+def sweep_cmd(
+    sweep_file: Path,
+    out: Path | None,
+    jobs: int | None,
+    ray_address: str | None,
+    resume: bool,
+    junit: Path | None,
+    quiet: bool,
+) -> None:
+    """Run the missions of SWEEP over its axes (simulator settings, engines, seeds), each
+    cell headless with a log, and hold each to its pass criteria.
+
+    Prints one row per cell and writes OUT/sweep.json (trot.sweep/1), OUT/junit.xml and a
+    heatmap per two-axis grid. Exit 0 if every cell passes, 1 if any fails (or the sweep was
+    stopped), 2 for bad input (the whole sweep is checked before any cell runs).
+    """
+    stop = SharedStop()
+    previous = stop_on_signals(stop)
+    try:
+        try:
+            sweep = load_sweep(sweep_file)
+            cells = build(sweep)
+        except InputError as exc:
+            raise _bad(str(exc)) from None
+        if resume and out is None:
+            raise _bad("--resume needs --out (the folder of the sweep to finish)")
+        out = out or Path("logs") / f"sweep-{sweep.name}-{dt.datetime.now():%Y%m%d-%H%M%S}"
+        store = Store(out)
+        done = saved_results(cells, store) if resume else {}
+        if not resume and store.saved_ids():
+            raise _bad(
+                f"--out {out}: holds the cells of an earlier sweep "
+                "(--resume to finish it, or another --out)"
+            )
+        need = sum(log_bytes_needed(c.duration) for c in cells if c.id not in done)
+        try:
+            check_out_dir(out, need)
+            if junit is not None:
+                check_out_dir(junit.parent, option="--junit")
+        except OutDirError as exc:
+            raise _bad(str(exc)) from None
+        store.create()
+        executor = _executor(ray_address, jobs, stop, len(cells) - len(done))
+    except BaseException:
+        restore_signals(previous)
+        raise
+    try:
+        _run(sweep, cells, store, executor, done, stop, junit, quiet)
+    finally:
+        executor.close()
+        ignore_signals_while_exiting()
+
+
+def _executor(ray_address: str | None, jobs: int | None, stop, n: int):
+    if ray_address is not None:
+        if jobs is not None:
+            raise _bad("--jobs and --ray: choose one (Ray schedules the cells on its cluster)")
+        from trotcli.sweep.ray_cluster import RayExecutor
+
+        try:
+            return RayExecutor(ray_address, stop)
+        except ExecutorError as exc:
+            raise _bad(str(exc)) from None
+    from trotcli.sweep.local import LocalExecutor
+
+    return LocalExecutor(min(jobs or _cores(), max(1, n)), stop)
+
+
+def _run(sweep, cells, store, executor, done, stop, junit, quiet) -> None:
+    crit = sweep.criteria
+    verdicts = {c.id: judge(done[c.id], crit[c.mission]) for c in cells if c.id in done}
+    failing = sum(not v.passed for v in verdicts.values())
+    progress = Progress(len(cells), len(done), failing, quiet=quiet)
+    if not quiet:
+        kind = "Ray" if executor.__class__.__name__ == "RayExecutor" else "process"
+        click.echo(
+            f"sweep {sweep.name}: {len(cells)} cells ({len(done)} already done), "
+            f"{executor.slots} {kind} slots; out: {store.out}",
+            err=True,
+        )
+
+    def show(c, r, v) -> None:
+        verdicts[c.id] = v
+        progress.update(v.passed, f"{c.mission_name} {label(c)}")
+
+    results = run_cells(cells, store, executor, crit, stop, dict(done), on_result=show)
+    progress.finish()
+    where = "ray" if executor.__class__.__name__ == "RayExecutor" else f"local:{executor.slots}"
+    doc = document(sweep, cells, results, verdicts, out=store.out, executor=where,
+                   stopped=stop.reason if stop else "")  # fmt: skip
+    write_json(store.out / "sweep.json", doc)
+    xml = junit_xml(sweep.name, cells, results, verdicts)
+    write_text(store.out / "junit.xml", xml)
+    if junit is not None:
+        shutil.copyfile(store.out / "junit.xml", junit)
+    pngs = write_heatmaps(sweep, cells, results, verdicts, store.out)
+    click.echo(table(cells, results, verdicts))
+    s = doc["summary"]
+    click.echo(
+        f"{s['passed']}/{s['cells']} cells passed, {s['failed']} failed"
+        + (f", {s['not_run']} not run" if s["not_run"] else "")
+        + f"; {store.out}/sweep.json, junit.xml, {len(pngs)} heatmap(s), logs in {store.logs_dir}"
+    )
+    if stop:
+        click.echo(
+            f"trot: sweep stopped: {stop.reason}; finish it with --resume --out {store.out}",
+            err=True,
+        )
+    ok = s["passed"] == s["cells"] and not stop
+    raise SystemExit(EXIT_OK if ok else EXIT_FAILED)

@@ -1,0 +1,142 @@
+"""A sweep's cells: every run it asks for (mission x axis values x engine x repeat), each
+with an id that depends only on what it runs, and every cell's mission validated before any
+runs (a cell = the mission loaded with its values merged into its `sim:` block)."""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import re
+from dataclasses import dataclass, field
+from typing import Any
+
+from trotcli.mission.expect import Expectation, parse_expect
+from trotcli.mission.load import Mission, SimOverride, load_mission
+from trotcli.sweep.spec import MAX_CELLS, Axis, Sweep
+from trotcli.yamlfile import InputError
+
+
+@dataclass(frozen=True)
+class Cell:
+    id: str  # stable: the same mission, values, engine and seed give the same id
+    mission: str  # path of the mission file
+    mission_label: str
+    mission_name: str
+    kind: str  # the mission's kind (velocity, curve, waypoints)
+    values: dict[str, Any]  # sim: values, by dotted key, in the axes' order
+    engine: str
+    seed: int
+    repeat: int
+    grid: int  # which grid of the sweep's axes (0 for a single mapping)
+    duration: float = 0.0  # s of robot time (the run's length, start-up included)
+    origins: dict[str, SimOverride] = field(default_factory=dict, compare=False, repr=False)
+
+    def job(self, log_path: str) -> dict:
+        """What a worker needs to run this cell (plain data: it crosses processes)."""
+        return {
+            "id": self.id,
+            "mission": self.mission,
+            "values": dict(self.values),
+            "engine": self.engine,
+            "seed": self.seed,
+            "log": log_path,
+        }
+
+
+def _slug(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9._-]+", "_", name)[:40] or "mission"
+
+
+def cell_id(mission_label: str, name: str, values: dict, engine: str, seed: int) -> str:
+    key = json.dumps([mission_label, sorted(values.items()), engine, seed], default=str)
+    return f"{_slug(name)}-{hashlib.sha256(key.encode()).hexdigest()[:10]}"
+
+
+def build(sweep: Sweep) -> list[Cell]:
+    """Every cell of the sweep, its mission loaded (and so validated) with the cell's values;
+    the pass criteria of each mission into ``sweep.criteria``. Raises the first InputError
+    (naming the sweep file's line when the value came from it)."""
+    combos = _combos(sweep)
+    n = len(sweep.missions) * len(combos) * sweep.seeds
+    if n > MAX_CELLS:
+        raise InputError(sweep.path, None, "axes", f"{n} cells; a sweep runs at most {MAX_CELLS}")
+    from trotcli.mission.load import _startup  # the start-up the runner adds to a mission
+
+    cells: list[Cell] = []
+    ids: set[str] = set()
+    for entry in sweep.missions:
+        loaded: dict[str, Mission] = {}
+        for grid, values, origins, engine, seed0 in combos:
+            key = repr((sorted(values.items(), key=lambda kv: kv[0]), engine))
+            if key not in loaded:
+                loaded[key] = load_mission(entry.path, engine=engine, sim_overrides=origins)
+            m = loaded[key]
+            if str(entry.path) not in sweep.criteria:
+                sweep.criteria[str(entry.path)] = _criteria(sweep, entry, m)
+            lead = m.tracker.lead_in if m.tracker is not None else 0.0
+            for r in range(sweep.seeds):
+                seed = seed0 + r
+                cid = cell_id(entry.label, m.name, values, engine, seed)
+                if cid in ids:  # the same run asked for twice (grids that overlap): once
+                    continue
+                ids.add(cid)
+                duration = _startup(m.robot) + lead + m.duration
+                cells.append(
+                    Cell(cid, str(entry.path), entry.label, m.name, m.kind, values, engine,
+                         seed, r, grid, duration, origins)
+                )  # fmt: skip
+    return cells
+
+
+def _combos(sweep: Sweep) -> list[tuple[int, dict, dict, str, int]]:
+    """(grid, sim values, their origins, engine, first seed) of every combination."""
+    out = []
+    for g, axes in enumerate(sweep.grids):
+        sim_axes = [a for a in axes if a.name not in ("engine", "seed")]
+        engine_axis = next((a for a in axes if a.name == "engine"), None)
+        seed_axis = next((a for a in axes if a.name == "seed"), None)
+        engines = engine_axis.values if engine_axis else sweep.engines
+        seeds = seed_axis.values if seed_axis else (sweep.seed,)
+        for values, origins in _points(sim_axes):
+            for engine, seed in itertools.product(engines, seeds):
+                out.append((g, values, origins, engine, seed))
+    return out
+
+
+def _points(axes: list[Axis]):
+    """The grid axes crossed; the random axes of a grid drawn together (point i of each)."""
+    grid = [a for a in axes if a.kind == "grid"]
+    rand = [a for a in axes if a.kind == "random"]
+    n_rand = len(rand[0].values) if rand else 1
+    for combo in itertools.product(*(range(len(a.values)) for a in grid)):
+        for i in range(n_rand):
+            picks = dict(zip((a.name for a in grid), combo, strict=True))
+            picks.update({a.name: i for a in rand})
+            values, origins = {}, {}
+            for a in axes:  # in the file's order
+                j = picks[a.name]
+                values[a.name] = a.values[j]
+                origins[a.name] = SimOverride(a.values[j], a.path, a.line, a.value_fields[j])
+            yield values, origins
+
+
+def _criteria(sweep: Sweep, entry, m: Mission) -> list[Expectation]:
+    """The mission's own expect: (unless turned off), then the sweep's and the entry's
+    thresholds, a later one replacing an earlier one on the same metric."""
+    by_metric: dict[str, Expectation] = {}
+    if entry.mission_expect and sweep.mission_expect:
+        by_metric.update({e.metric: e for e in m.expect})
+    segs = [s.name for s in m.script.segments] if m.script else []
+    for sec in (sweep.expect, entry.expect):
+        if sec is None:
+            continue
+        sec._seen.clear()  # parsed once per mission: its kind decides what is known
+        try:
+            parsed = parse_expect(sec, m.kind, segs)
+        except InputError as exc:
+            raise InputError(
+                exc.path, exc.line, exc.field, f"{exc.message} (mission {entry.label})"
+            ) from None
+        by_metric.update({e.metric: e for e in parsed})
+    return list(by_metric.values())

@@ -1,0 +1,56 @@
+"""The local executor: cells in a pool of worker processes on this machine (--jobs N).
+
+Workers are started with forkserver, not fork: a child must not inherit a parent's
+simulator or threads, and each worker creates its simulator for each cell itself."""
+
+from __future__ import annotations
+
+import multiprocessing
+from collections.abc import Iterator
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+from trotcli.check import SharedStop
+from trotcli.sweep import worker
+
+
+def _init(shared) -> None:
+    """In each worker: signals only stop the cell that runs (a Ctrl-C reaches the group)."""
+    from trotcli.runner import stop_on_signals
+
+    stop = SharedStop(shared)
+    stop_on_signals(stop)
+    worker.set_stop(stop)
+
+
+class LocalExecutor:
+    def __init__(self, jobs: int, stop: SharedStop) -> None:
+        self.slots = max(1, jobs)
+        self.stop = stop
+        self._pool: ProcessPoolExecutor | None = None
+
+    def results(self, jobs: list[dict]) -> Iterator[dict]:
+        if not jobs:
+            return
+        ctx = multiprocessing.get_context("forkserver")
+        # the forkserver imports the worker's modules once; each worker forks from it warm
+        ctx.set_forkserver_preload(["trotcli.sweep.worker", "trotcli.runner", "numpy"])
+        self._pool = ProcessPoolExecutor(
+            max_workers=min(self.slots, len(jobs)),
+            mp_context=ctx,
+            initializer=_init,
+            initargs=(self.stop.shared,),
+        )
+        pending = {self._pool.submit(worker.run_cell, j) for j in jobs}
+        try:
+            while pending:
+                # a timeout, so that a signal's handler gets to run between waits
+                done, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
+                for f in done:
+                    yield f.result()
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None

@@ -1,0 +1,69 @@
+"""One cell, run where an executor puts it: the mission loaded with the cell's `sim:` values,
+run headless on the cell's engine with a log, and the log's metrics as `trot check` computes
+them. Plain data in and out (a dict), so that a process pool and Ray carry it alike; the
+simulator is created here, in the worker, never in the parent."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from trotcli.runner import StopFlag
+
+_stop: StopFlag | None = None  # the worker's stop flag (set_stop: by the pool's initializer)
+
+
+def set_stop(stop: StopFlag | None) -> None:
+    global _stop
+    _stop = stop
+
+
+def run_cell(job: dict) -> dict:
+    """Run one cell (see :meth:`trotcli.sweep.cells.Cell.job`); never raises for what the run
+    does. ``status`` is the run's (done, fell, aborted, tripped), or ``error`` (it could not
+    run: the message in ``error``), or ``stopped`` (a stop request came before it began)."""
+    from trotcli.analysis.fromlog import run_data
+    from trotcli.analysis.metrics import compute, flatten
+    from trotcli.backends import make_sim
+    from trotcli.log import read_log
+    from trotcli.log.runlog import open_run_log
+    from trotcli.mission.load import load_mission
+    from trotcli.runner import mission_t_zero, run
+
+    t0 = time.perf_counter()
+    out = {"id": job["id"], "status": "error", "reason": "", "error": "", "log": job["log"]}
+    out.update({"wall": 0.0, "t_robot": 0.0, "metrics": {}})
+    stop = _stop if _stop is not None else StopFlag()
+    if stop:
+        out.update(status="stopped", error=f"not run: {stop.reason}")
+        return out
+    try:
+        m = load_mission(job["mission"], engine=job["engine"], sim_overrides=job["values"])
+        log_path = Path(job["log"])
+        log = open_run_log(
+            log_path, m, t_zero=mission_t_zero(m), backend=job["engine"], seed=job["seed"],
+            sweep_cell=job["id"], sweep_values=repr(job["values"]),
+        )  # fmt: skip
+    except Exception as exc:  # the folder went away, the engine cannot start: this cell fails
+        out["error"] = f"{type(exc).__name__}: {exc}"
+        out["wall"] = time.perf_counter() - t0
+        return out
+    res = None
+    try:
+        be = make_sim(job["engine"], m.robot, seed=job["seed"])
+        try:
+            res = run(m, be, log=log, stop=stop)
+        finally:
+            be.close()
+    except Exception as exc:  # a crash is a failed cell, reported, not a dead worker
+        out["error"] = f"{type(exc).__name__}: {exc}"
+    finally:
+        log.close(res.reason or res.status if res is not None else "crashed")
+    if res is not None:
+        out.update(status=res.status, reason=res.reason, t_robot=res.t_robot)
+        try:
+            out["metrics"] = flatten(compute(run_data(read_log(log_path))))
+        except Exception as exc:
+            out.update(status="error", error=f"metrics: {type(exc).__name__}: {exc}")
+    out["wall"] = time.perf_counter() - t0
+    return out
