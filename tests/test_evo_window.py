@@ -102,7 +102,7 @@ def test_export_covers_the_analysed_window_and_agrees_with_trot(run_log, tmp_pat
 
 def test_whole_log_window_keeps_the_lead_in(run_log, tmp_path):
     mission, whole = tmp_path / "mission.mcap", tmp_path / "all.mcap"
-    n_mission = export_poses(run_log, mission)
+    n_mission = export_poses(run_log, mission)["/pose/actual"]
     analyze(run_log, "--evo", str(whole), "--evo-window", "all")
     stamps, _ = read_poses(whole)["/pose/actual"]
     d = read_log(run_log)
@@ -116,4 +116,24 @@ def test_mission_window_needs_the_logs_start(tmp_path, run_log):
     export_poses(run_log, poses)
     with pytest.raises(LogError, match="--evo-window all"):
         export_poses(poses, tmp_path / "q.mcap")
-    assert export_poses(poses, tmp_path / "q.mcap", window="all") > 0
+    assert export_poses(poses, tmp_path / "q.mcap", window="all")["/pose/actual"] > 0
+
+
+def test_velocity_script_has_no_poses_to_export(tmp_path):
+    """Only a path mission logs poses: an empty bag would fail in evo, so it is one line."""
+    (tmp_path / "v.yaml").write_text("kind: velocity\nsegments:\n  - {name: go, duration: 1}\n")
+    subprocess.run(
+        [sys.executable, "-m", "trotcli", "run", "-q", str(tmp_path / "v.yaml")]
+        + ["--out", str(tmp_path)],
+        check=True,
+        capture_output=True,
+        timeout=120,
+    )
+    (log,) = tmp_path.glob("*.mcap")
+    r = CliRunner().invoke(analyze_cmd, [str(log), "--evo", str(tmp_path / "p.mcap")])
+    assert r.exit_code == 2
+    assert r.output.strip().splitlines()[-1] == (
+        f"trot: error: {log}: no poses between mission time 0 and the end to export "
+        "(a velocity script tracks no path and logs none)"
+    )
+    assert not (tmp_path / "p.mcap").exists()

@@ -17,7 +17,7 @@ def test_export_poses_is_a_ros2_bag(tmp_path: Path):
     written = write_synthetic(tmp_path / "run.mcap", 2.0)
     # window="all": a synthetic log has no mission record to take the mission's window from
     n = export_poses(written.path, tmp_path / "poses.mcap", window="all")
-    assert n == len(written.steps)  # per topic
+    assert n == dict.fromkeys(("/pose/reference", "/pose/actual"), len(written.steps))
     with open(tmp_path / "poses.mcap", "rb") as f:
         reader = make_reader(f)
         assert reader.get_header().profile == "ros2"

@@ -130,12 +130,18 @@ def analyze_cmd(
         click.echo(f"plot: {plot_out}")
     if evo_out is not None:
         try:
-            n = export_poses(logs[0], evo_out, window=evo_window)
+            counts = export_poses(logs[0], evo_out, window=evo_window)
         except LogError as exc:
             click.echo(f"trot: error: {exc}", err=True)
             raise SystemExit(EXIT_BAD_INPUT) from None
         what = "mission time 0 to the end" if evo_window == "mission" else "the whole log"
-        click.echo(f"evo: {evo_out} ({n} poses per topic, {what})")
+        n = set(counts.values())
+        written = (
+            f"{n.pop()} poses per topic"
+            if len(n) == 1
+            else ", ".join(f"{k} {topic}" for topic, k in counts.items()) + " poses"
+        )
+        click.echo(f"evo: {evo_out} ({written}, {what})")
 
 
 def _none(x):

@@ -35,12 +35,12 @@ WINDOWS: tuple[Window, ...] = ("mission", "all")
 _SLACK_NS = 1_000  # a step stamped at mission time 0 (or at the end) is inside the window
 
 
-def export_poses(src: str | Path, dst: str | Path, window: Window = "mission") -> int:
+def export_poses(src: str | Path, dst: str | Path, window: Window = "mission") -> dict[str, int]:
     """Write the pose topics of log ``src`` (complete or cut short) to ``dst``, a ros2-profile
     MCAP file: the poses of mission time 0 to the mission's end (``window="mission"``, what
-    `trot analyze` reports on) or all of them (``"all"``). Returns how many poses were copied
-    per topic (the larger count, if the two differ). Raises :class:`LogError` if ``src`` is
-    not MCAP, has no pose topics, or (``"mission"``) does not say where its mission starts."""
+    `trot analyze` reports on) or all of them (``"all"``). Returns how many poses were copied,
+    per topic. Raises :class:`LogError` if ``src`` is not MCAP, has no pose topics or no poses
+    to copy, or (``"mission"``) does not say where its mission starts."""
     if window not in WINDOWS:
         raise ValueError(f"window {window!r}: use one of {', '.join(WINDOWS)}")
     src, dst = Path(src), Path(dst)
@@ -73,8 +73,13 @@ def export_poses(src: str | Path, dst: str | Path, window: Window = "mission") -
     if window == "mission":
         lo, hi = _mission_window(src, start_ns, config)
         poses = [m for m in poses if lo <= m.log_time <= hi]
+    if not poses:  # evo would fail on an empty bag with a traceback of its own
+        where = " between mission time 0 and the end" if window == "mission" else ""
+        raise LogError(
+            f"{src}: no poses{where} to export (a velocity script tracks no path and logs none)"
+        )
     out = McapFile(dst, profile="ros2", library="trot", background=False)
-    counts = dict.fromkeys(channels, 0)
+    counts = dict.fromkeys(TOPICS, 0)
     try:
         schema_ids: dict[int, int] = {}
         channel_ids: dict[int, int] = {}
@@ -89,10 +94,10 @@ def export_poses(src: str | Path, dst: str | Path, window: Window = "mission") -
             )
         for m in poses:
             out.add(channel_ids[m.channel_id], m.log_time, m.data, m.sequence, m.publish_time)
-            counts[m.channel_id] += 1
+            counts[channels[m.channel_id].topic] += 1
     finally:
         out.finish()
-    return max(counts.values())
+    return counts
 
 
 def _mission_window(src: Path, start_ns: int | None, config: dict | None) -> tuple[int, int]:
