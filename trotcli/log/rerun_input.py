@@ -89,13 +89,15 @@ def checked_copy(path: str | Path, dst: str | Path) -> CheckedLog:
         raise LogError(f"{path}: not a file")
     copier = _Copier(path, dst)
     scanner = Scanner(path)
+    records = iter(scanner)
     try:
-        for rec in scanner:
+        for rec in records:
             copier.take(rec)
             if getattr(scanner, "damage", None):
                 break  # the first damaged part is what the one line names
         copier.flush_batches()
     finally:
+        records.close()  # closes the log now, not when the generator is collected
         copier.close()
     damage = getattr(scanner, "damage", [])
     if damage:
