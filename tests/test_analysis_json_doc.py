@@ -128,3 +128,14 @@ def test_an_unknown_status_never_reaches_the_json():
         status="unknown",
     )
     assert compute(d)["status"] == "incomplete"
+
+
+def test_numpy_numbers_are_written_as_numbers_not_null():
+    import numpy as np
+
+    from trotcli.cli.analyze import _plain
+
+    doc = {"count": np.int64(3), "gap": np.float32("nan")}
+    assert json.loads(json.dumps(doc, allow_nan=False, default=_plain)) == {"count": 3, "gap": None}
+    with pytest.raises(TypeError):
+        json.dumps({"x": object()}, default=_plain)

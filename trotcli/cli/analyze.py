@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import click
+import numpy as np
 
 from trotcli.analysis.fromlog import TICK_FIELDS, run_data
 from trotcli.analysis.metrics import SCHEMA, compute
@@ -120,7 +122,7 @@ def analyze_cmd(
         click.echo(comparison_table([(p.name, m) for p, _, _, m in results]))
     if json_out is not None:
         json_out.write_text(
-            json.dumps(json_document(results), indent=2, allow_nan=False, default=_none)
+            json.dumps(json_document(results), indent=2, allow_nan=False, default=_plain)
         )
         click.echo(f"json: {json_out}")
     if plot_out is not None:
@@ -144,5 +146,10 @@ def analyze_cmd(
         click.echo(f"evo: {evo_out} ({written}, {what})")
 
 
-def _none(x):
-    return None
+def _plain(x):
+    """A numpy scalar as the number it holds (null if not finite). Anything else JSON cannot
+    hold is a bug to hear about, not a value to write as null."""
+    if isinstance(x, np.generic):
+        v = x.item()
+        return None if isinstance(v, float) and not math.isfinite(v) else v
+    raise TypeError(f"{type(x).__name__} in the analysis JSON")
