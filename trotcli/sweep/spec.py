@@ -94,6 +94,8 @@ def load_sweep(path: str | Path) -> Sweep:
     path = Path(path)
     data, _ = read_yaml(path)
     top = Section(data, path)
+    for optional in ("engines", "axes", "expect", "heatmap"):
+        top.raw(optional, None)  # known, so that a misspelt one is told what it may be
     name = top.string("name", path.stem)
     description = top.raw("description", "")
     if not isinstance(description, str):
