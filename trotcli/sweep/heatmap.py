@@ -89,6 +89,11 @@ def write_heatmaps(
                     text[i][j] = f"{shown}\n{'PASS' if ok else 'FAIL'}"
             fig, ax = plt.subplots(figsize=(1.3 * len(xs) + 2.2, 0.9 * len(ys) + 1.8))
             ax.imshow(colours, origin="lower", aspect="auto")
+            # white lines between the squares: neighbours of one colour stay apart
+            ax.set_xticks([j - 0.5 for j in range(1, len(xs))], minor=True)
+            ax.set_yticks([i - 0.5 for i in range(1, len(ys))], minor=True)
+            ax.grid(which="minor", color="white", linewidth=2)
+            ax.tick_params(which="minor", length=0)
             for i in range(len(ys)):
                 for j in range(len(xs)):
                     ax.text(j, i, text[i][j], ha="center", va="center", fontsize=9)
