@@ -146,6 +146,11 @@ def test_sweep_runs_cells_writes_outputs_and_resumes(tmp_path):
     suite = ET.parse(tmp_path / "j.xml").getroot().find("testsuite")
     assert suite.get("tests") == "4" and suite.get("failures") == "0"
     assert r.stdout.count("PASS") == 4  # the table: a row per cell
+    # every field the JSON holds is documented (docs/sweep-json.md)
+    documented = (ROOT / "docs" / "sweep-json.md").read_text()
+    fields = {*doc, *doc["sweep"], *doc["summary"], *cells[0], *cells[0]["checks"][0]}
+    fields |= set(doc["sweep"]["axes"][0][0])
+    assert not {f for f in fields if f"`{f}`" not in documented}
 
     # the same cell run directly, in this process, gives the same result (its own seed)
     c = cells[0]

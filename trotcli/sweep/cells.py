@@ -70,7 +70,7 @@ def build(sweep: Sweep) -> list[Cell]:
         for grid, values, origins, engine, seed0 in combos:
             key = repr((sorted(values.items(), key=lambda kv: kv[0]), engine))
             if key not in loaded:
-                loaded[key] = load_mission(entry.path, engine=engine, sim_overrides=origins)
+                loaded[key] = load_mission(entry.label, engine=engine, sim_overrides=origins)
             m = loaded[key]
             if str(entry.path) not in sweep.criteria:
                 sweep.criteria[str(entry.path)] = _criteria(sweep, entry, m)
