@@ -47,9 +47,10 @@ def run_cells(
             c = by_id[r["id"]]
             if stop and r["status"] in _STOPPED:
                 continue  # cut short by the stop: not a result
-            record = {"mission": c.mission_label, "values": c.values, "engine": c.engine,
-                      "seed": c.seed, "repeat": c.repeat}  # fmt: skip
-            store.save(record, r)
+            if r["status"] != "error":  # a cell that could not run is tried again by --resume
+                record = {"mission": c.mission_label, "values": c.values, "engine": c.engine,
+                          "seed": c.seed, "repeat": c.repeat}  # fmt: skip
+                store.save(record, r)
             results[c.id] = r
             if on_result is not None:
                 on_result(c, r, judge(r, criteria[c.mission]))

@@ -27,3 +27,9 @@ class Executor(Protocol):
     def close(self) -> None:
         """Give back what the executor holds (processes, a Ray connection it opened)."""
         ...
+
+
+def lost(job: dict, why: str) -> dict:
+    """The result of a cell whose worker died or whose task failed outside run_cell."""
+    return {"id": job["id"], "status": "error", "reason": "", "error": why, "log": job["log"],
+            "wall": 0.0, "t_robot": 0.0, "metrics": {}}  # fmt: skip

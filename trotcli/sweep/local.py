@@ -11,6 +11,7 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
 from trotcli.check import SharedStop
 from trotcli.sweep import worker
+from trotcli.sweep.executor import lost
 
 
 def _init(shared) -> None:
@@ -40,13 +41,17 @@ class LocalExecutor:
             initializer=_init,
             initargs=(self.stop.shared,),
         )
-        pending = {self._pool.submit(worker.run_cell, j) for j in jobs}
+        job_of = {self._pool.submit(worker.run_cell, j): j for j in jobs}
+        pending = set(job_of)
         try:
             while pending:
                 # a timeout, so that a signal's handler gets to run between waits
                 done, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
                 for f in done:
-                    yield f.result()
+                    try:
+                        yield f.result()
+                    except Exception as exc:  # the worker died (a crash in the engine)
+                        yield lost(job_of[f], f"worker: {type(exc).__name__}: {exc}")
         finally:
             self.close()
 

@@ -12,7 +12,7 @@ from collections.abc import Iterator
 from urllib.parse import urlparse
 
 from trotcli.runner import StopFlag
-from trotcli.sweep.executor import ExecutorError
+from trotcli.sweep.executor import ExecutorError, lost
 from trotcli.sweep.worker import run_cell
 
 PROBE_TIMEOUT = 3.0  # s: an address that does not answer is said at once, not after Ray's 60 s
@@ -57,12 +57,17 @@ class RayExecutor:
     def results(self, jobs: list[dict]) -> Iterator[dict]:
         ray = self.ray
         task = ray.remote(num_cpus=1, max_retries=0)(run_cell)
-        pending = [task.remote(j) for j in jobs]
+        job_of = {task.remote(j): j for j in jobs}
+        pending = list(job_of)
         try:
             while pending:
                 done, pending = ray.wait(pending, num_returns=1, timeout=0.5)
                 for ref in done:
-                    yield ray.get(ref)
+                    try:
+                        yield ray.get(ref)
+                    except Exception as exc:  # the task's worker or node died
+                        why = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+                        yield lost(job_of[ref], f"ray: {type(exc).__name__}: {why}"[:300])
                 if self.stop:
                     break
         finally:
