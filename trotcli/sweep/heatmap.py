@@ -19,7 +19,7 @@ def _dim(c: Cell, name: str):
 
 def plans(sweep: Sweep, cells: list[Cell]) -> list[tuple[str, str, str, int]]:
     """(x, y, metric, grid) of every heatmap: the sweep's `heatmap:`, else each grid that
-    varies exactly two things (its axes with more than one value, and the engine)."""
+    varies exactly two things (its grid axes with more than one value, and the engine)."""
     out = []
     for g, axes in enumerate(sweep.grids):
         mine = [c for c in cells if c.grid == g]
@@ -28,7 +28,10 @@ def plans(sweep: Sweep, cells: list[Cell]) -> list[tuple[str, str, str, int]]:
             if all(len({repr(_dim(c, n)) for c in mine}) > 1 for n in (h.x, h.y)):
                 out.append((h.x, h.y, h.metric, g))
             continue
-        names = [a.name for a in axes if a.name != "seed" and len(a.values) > 1]
+        # grid axes only: random draws are points, not rows and columns
+        names = [
+            a.name for a in axes if a.kind == "grid" and a.name != "seed" and len(a.values) > 1
+        ]
         if "engine" not in names and len({c.engine for c in mine}) > 1:
             names.append("engine")
         if len(names) == 2:
