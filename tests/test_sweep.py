@@ -209,8 +209,40 @@ def test_ctrl_c_stops_cleanly_keeps_finished_cells_and_resume_finishes(tmp_path)
     saved = list((out / "cells").glob("*.json"))
     doc = json.loads((out / "sweep.json").read_text())
     assert 1 <= len(saved) < 4 and doc["stopped"] == "SIGINT"
+    # what was saved ran to its end: a cell the stop cut short is not a result
+    assert all(json.loads(f.read_text())["result"]["status"] == "done" for f in saved)
     assert doc["summary"]["not_run"] == 4 - len(saved)
     r = _trot("sweep", str(p), "--out", str(out), "--resume", "-q")
     assert r.returncode == 0, r.stderr
     assert len(list((out / "cells").glob("*.json"))) == 4
     assert len(list((out / "logs").glob("*.mcap"))) == 4
+
+
+def test_heatmaps_over_two_grid_axes_one_per_other_value(tmp_path):
+    from trotcli.mission.expect import Expectation
+    from trotcli.sweep.heatmap import plans, write_heatmaps
+    from trotcli.sweep.verdict import judge
+
+    body = (
+        "axes:\n  friction: [0.5, 1.0]\n  start_noise: [0, 0.01]\n  solver_iterations: [10, 20]\n"
+    )
+    sw = load_sweep(_sweep(tmp_path, body + "heatmap: {x: friction, y: start_noise}\n"))
+    cells = build(sw)
+    assert plans(sw, cells) == [("friction", "start_noise", "worst", 0)]
+    crit = [Expectation("velocity.forward.vx.abs_error", None, 0.05)]
+    results = {c.id: {"id": c.id, "status": "done",
+                      "metrics": {"velocity.forward.vx.abs_error": 0.04 * c.values["friction"]}}
+               for c in cells}  # fmt: skip
+    verdicts = {c.id: judge(results[c.id], crit) for c in cells}
+    pngs = write_heatmaps(sw, cells, results, verdicts, tmp_path)
+    assert len(pngs) == 2  # one per value of the third axis
+    assert all("solver_iterations=" in p.name for p in pngs)
+    assert verdicts[cells[0].id].worst == pytest.approx(0.4)  # 0.02 of 0.05
+    # no heatmap: three axes and none named; random draws; one axis
+    assert plans(load_sweep(_sweep(tmp_path, body, "b.yaml")), cells) == []
+    rnd = (
+        "axes:\n  friction: {random: 3, min: 0.4, max: 1}\n"
+        "  start_noise: {random: 3, min: 0, max: 0.01}\n"
+    )
+    sw = load_sweep(_sweep(tmp_path, rnd, "c.yaml"))
+    assert plans(sw, build(sw)) == []
