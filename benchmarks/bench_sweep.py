@@ -7,12 +7,13 @@ Scale: the same N cells (the mission over N friction values, pybullet) through t
 executor and store with --jobs 1 and --jobs 2, taking turns; the ratio of the medians (issue
 12's target: >= 1.8x). It needs two idle cores: on a shared machine, read it with the load.
 
-Overhead: a cell run directly in this process (load the mission with its values, make the
-simulator, run with a log, the metrics from the log: what `trot check` does) against the same
-cells through a whole sweep on one process (pool, pickling, the cell's JSON, the verdict, the
-progress). Sweeps of 2 and N cells give the per-cell cost (the slope) and the fixed cost (the
-pool's start, once per sweep); the per-cell overhead is the slope minus the direct run, shown
-as a share of a 90 s mission's run (the lemniscate, run once directly; target <= 2 %).
+Overhead: a whole sweep on one process, minus the cells' own work as their workers time it
+(load the mission with its values, make the simulator, run with a log, the metrics from the
+log: what `trot check` does, and what a cell run directly in this process costs, printed
+beside it). What is left is the machinery: the pool, pickling, the cell's JSON, the verdict,
+the progress. Sweeps of 2 and N cells split it into a per-cell cost (the slope) and a fixed
+one (the pool's start, once per sweep); the per-cell cost is shown as a share of a 90 s
+mission's run (the lemniscate, run once directly; target <= 2 %).
 """
 
 from __future__ import annotations
@@ -41,8 +42,9 @@ def make_sweep(folder: Path, mission: Path, n: int) -> tuple:
     return sweep, build(sweep)
 
 
-def sweep_wall(sweep, cells, jobs: int) -> float:
-    """Wall time of the whole sweep (pool start to last cell saved), in a fresh folder."""
+def sweep_wall(sweep, cells, jobs: int) -> tuple[float, float]:
+    """Wall time of the whole sweep (pool start to last cell saved), in a fresh folder, and
+    the sum of the cells' own times in their workers (load, simulate, log, metrics)."""
     with tempfile.TemporaryDirectory() as tmp:
         store = Store(Path(tmp))
         store.create()
@@ -57,7 +59,7 @@ def sweep_wall(sweep, cells, jobs: int) -> float:
     bad = [r for r in res.values() if r["status"] not in ("done", "fell")]
     if bad or len(res) != len(cells):
         raise SystemExit(f"a cell did not run: {bad[:1]}")
-    return wall
+    return wall, sum(r["wall"] for r in res.values())
 
 
 def direct(mission: Path, values: dict, engine: str = "pybullet") -> tuple[float, float]:
@@ -96,14 +98,19 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         big, big_cells = make_sweep(Path(tmp), mission, a.cells)
         small, small_cells = make_sweep(Path(tmp), mission, 2)
-        one, two, t_small, t_big = [], [], [], []
+        one, two, t_small, t_big, o_small, o_big, d = [], [], [], [], [], [], []
         for r in range(a.repeats):
             order = (1, 2) if r % 2 == 0 else (2, 1)  # taking turns: drifts in load cancel
             for jobs in order:
-                (one if jobs == 1 else two).append(sweep_wall(big, big_cells, jobs))
-            t_small.append(sweep_wall(small, small_cells, 1))
-            t_big.append(one[-1])
-        d = [direct(mission, c.values)[0] for c in big_cells[: max(2, a.repeats)]]
+                wall, cells_wall = sweep_wall(big, big_cells, jobs)
+                (one if jobs == 1 else two).append(wall)
+                if jobs == 1:
+                    t_big.append(wall)
+                    o_big.append(wall - cells_wall)
+            wall, cells_wall = sweep_wall(small, small_cells, 1)
+            t_small.append(wall)
+            o_small.append(wall - cells_wall)
+            d.append(direct(mission, big_cells[r % len(big_cells)].values)[0])
 
     m1, m2 = statistics.median(one), statistics.median(two)
     print(f"scale: {a.cells} cells of {mission.name}, median of {a.repeats}")
@@ -111,13 +118,14 @@ def main() -> None:
     print(f"  --jobs 2  {m2:7.2f} s")
     print(f"  ratio     {m1 / m2:7.2f}x   (target >= 1.8x; needs 2 idle cores)")
     slope = (statistics.median(t_big) - statistics.median(t_small)) / (a.cells - 2)
-    fixed = statistics.median(t_small) - 2 * slope
     cell = statistics.median(d)
-    over = slope - cell
+    # the sweep's time outside the cells' own work, for 2 and N cells: slope = per cell
+    over = (statistics.median(o_big) - statistics.median(o_small)) / (a.cells - 2)
+    fixed = statistics.median(o_small) - 2 * over
     print("overhead (one process):")
-    print(f"  a cell run directly          {cell * 1e3:8.1f} ms (median)")
+    print(f"  a cell run directly          {cell * 1e3:8.1f} ms (median, in this process)")
     print(f"  a cell through the sweep     {slope * 1e3:8.1f} ms (slope of 2 and {a.cells} cells)")
-    print(f"  per-cell overhead            {over * 1e3:8.1f} ms")
+    print(f"  per-cell overhead            {over * 1e3:8.1f} ms (sweep time outside the cells)")
     print(f"  fixed: the pool's start      {fixed * 1e3:8.1f} ms (once per sweep)")
     if not a.no_long:
         wall90, robot90 = direct(ROOT / "missions" / "lemniscate.yaml", {})
