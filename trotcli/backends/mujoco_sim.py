@@ -28,6 +28,7 @@ import numpy as np
 
 from trotcli.backends.base import SimError
 from trotcli.control.types import JointCommand, RobotState
+from trotcli.geometry import quat_rotate
 from trotcli.robot import JOINT_NAMES, LEG_NAMES, Robot, resolve_urdf
 
 _URDF_JOINT = {"hip": "hip_joint", "thigh": "upper_joint", "calf": "lower_joint"}
@@ -193,6 +194,7 @@ class MujocoBackend:
         self.t = 0.0
         self._k = 0
         self._tau = [0.0] * 12
+        self._t_acc, self._v_acc, self._acc = 0.0, (0.0, 0.0, 0.0), (0.0, 0.0, 9.81)
         self._wall0 = time.perf_counter()
         if self._viewer is not None:
             self._viewer.sync()
@@ -238,6 +240,14 @@ class MujocoBackend:
             2 * (x * y + w * z) * gx + (1 - 2 * (x * x + z * z)) * gy + 2 * (y * z - w * x) * gz,
             2 * (x * z - w * y) * gx + 2 * (y * z + w * x) * gy + (1 - 2 * (x * x + y * y)) * gz,
         )
+        vel = (qvel[0], qvel[1], qvel[2])  # the free joint's: the trunk origin's, world frame
+        if self.t != self._t_acc:  # accelerometer, as PyBulletBackend: the mean acceleration
+            # over the last period minus gravity, in the body frame (R^T a)
+            k, vp = 1.0 / (self.t - self._t_acc), self._v_acc
+            ax, ay = (vel[0] - vp[0]) * k, (vel[1] - vp[1]) * k
+            az = (vel[2] - vp[2]) * k + 9.81
+            self._acc = quat_rotate((w, -x, -y, -z), (ax, ay, az))
+            self._t_acc, self._v_acc = self.t, vel
         contact = [False] * 4
         ncon = d.ncon
         if ncon:
@@ -254,9 +264,10 @@ class MujocoBackend:
             quat=(w, x, y, z),
             gyro=(gx, gy, gz),
             pos=(qpos[0], qpos[1], qpos[2]),  # the free joint's frame is the trunk origin
-            vel=(qvel[0], qvel[1], qvel[2]),  # ... and its linear velocity, world frame
+            vel=vel,
             contact=tuple(contact),
             omega_world=ow,
+            acc=self._acc,
         )
 
     def foot_forces(self) -> list[float]:

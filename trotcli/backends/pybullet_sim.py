@@ -151,6 +151,7 @@ class PyBulletBackend:
         self._k = 0
         self._tau = [0.0] * 12
         self._js = p.getJointStates(self.body, self.joints)
+        self._t_acc, self._v_acc, self._acc = 0.0, (0.0, 0.0, 0.0), (0.0, 0.0, 9.81)
         self._wall0 = time.perf_counter()
         return self.state()
 
@@ -204,6 +205,11 @@ class PyBulletBackend:
         )
         inv = (quat[0], -quat[1], -quat[2], -quat[3])
         gyro = quat_rotate(inv, w_w)
+        if self.t != self._t_acc:  # accelerometer: the origin's mean acceleration over the
+            # last period (what advances its velocity tick to tick), minus gravity, body frame
+            k, vp = 1.0 / (self.t - self._t_acc), self._v_acc
+            a = ((vel[0] - vp[0]) * k, (vel[1] - vp[1]) * k, (vel[2] - vp[2]) * k + 9.81)
+            self._t_acc, self._v_acc, self._acc = self.t, vel, quat_rotate(inv, a)
         contact = [False] * 4
         for c in pybullet.getContactPoints(body, self.plane, -2, -2, cid):  # -2: every link
             leg = self._toe_leg.get(c[3])
@@ -224,6 +230,7 @@ class PyBulletBackend:
             vel=vel,
             contact=tuple(contact),
             omega_world=tuple(w_w),
+            acc=self._acc,
         )
 
     def stats(self) -> dict:

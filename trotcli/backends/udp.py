@@ -544,6 +544,7 @@ class UdpBackend:
             contact=contact,
             omega_world=quat_rotate(quat, gyro),
             buttons=fr.buttons,
+            acc=fr.accelerometer,
         )
 
     def _connect_error(self, pose: UdpPoseSource | None) -> str:

@@ -31,6 +31,8 @@ class RobotState:
     contact: tuple[bool, bool, bool, bool] = (False, False, False, False)
     omega_world: tuple[float, float, float] = (0.0, 0.0, 0.0)  # rad/s, world frame
     buttons: int = 0  # wireless-remote button bitfield (hardware; 0 in simulation)
+    # m/s², body-frame specific force (the IMU's accelerometer: a - g, so +9.81 up at rest)
+    acc: tuple[float, float, float] = (0.0, 0.0, 9.81)
 
 
 @dataclass(slots=True)
