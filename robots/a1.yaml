@@ -84,3 +84,16 @@ foot_contact:                    # MuJoCo's foot sphere (geometry.foot_radius; s
   rolling: 0.0005                # m, rolling friction coefficient
   solref: [0.005, 1.0]           # s, 1: contact spring time constant and damping ratio
   solimp: [0.9, 0.95, 0.001]     # d0, dwidth, width (m): MuJoCo's default impedance
+
+estimator:                       # state estimator (trotcli/estimation): standard deviations
+  process_position: 0.03         # m/√s, trunk position random walk beyond v·dt
+  process_velocity: 0.1          # m/s/√s, the accelerometer's error, integrated
+  process_foot: 0.045            # m/√s, a stance foot's slip
+  foot_position: 0.07            # m, a stance foot from the trunk (leg kinematics)
+  foot_velocity: 0.3             # m/s, the trunk's velocity from one stance leg
+  foot_height: 0.1               # m, a stance foot above the ground plane (flat ground: z = 0)
+  swing_factor: 100.0            # variance factor of a swing foot (legged_control's 100)
+  trust_window: 0.2              # fraction of each stance, at both ends, over which a foot's trust ramps
+  rest_velocity: 0.05            # m/s, the trunk at rest while no leg is on the ground (limp, lying)
+  mocap_position: 0.005          # m, a motion-capture position (pose stream)
+  mocap_yaw_tau: 0.2             # s, time constant pulling the IMU's yaw onto the pose stream's

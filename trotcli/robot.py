@@ -111,6 +111,25 @@ class FootContact:
 
 
 @dataclass(frozen=True)
+class EstimatorConfig:
+    """The state estimator's noise (trotcli.estimation.kf), as standard deviations: the
+    robot file's ``estimator:`` block. Process densities are per √s, so they do not depend on
+    the rate. The defaults are legged_control's A1 values turned into these units."""
+
+    process_position: float = 0.03  # m/√s, trunk position random walk beyond v·dt
+    process_velocity: float = 0.1  # m/s/√s, the accelerometer's error integrated
+    process_foot: float = 0.045  # m/√s, a stance foot's slip on the ground
+    foot_position: float = 0.07  # m, a stance foot from the trunk (leg kinematics)
+    foot_velocity: float = 0.3  # m/s, the trunk's velocity from one stance leg
+    foot_height: float = 0.1  # m, a stance foot's height above the ground plane (z = 0)
+    swing_factor: float = 100.0  # variance factor of a swing foot (high_suspect_number)
+    trust_window: float = 0.2  # fraction of a stance at each end over which trust ramps
+    rest_velocity: float = 0.05  # m/s, trunk at rest while no leg is on the ground (limp)
+    mocap_position: float = 0.005  # m, a motion-capture position
+    mocap_yaw_tau: float = 0.2  # s, time constant pulling the IMU's yaw onto the mocap's
+
+
+@dataclass(frozen=True)
 class Robot:
     name: str
     source: str
@@ -133,6 +152,7 @@ class Robot:
     # defaults only for logs written before these fields existed (robot_from_dict)
     joint_dynamics: JointDynamics | None = None
     foot_contact: FootContact | None = None
+    estimator: EstimatorConfig = EstimatorConfig()
 
 
 def find_robot(name: str, near: Path | None = None) -> Path:
@@ -284,6 +304,7 @@ def load_robot(path: str | Path) -> Robot:
     fall.done()
     sim = parse_sim(top.section("sim"), None)
     foot_contact = _foot_contact(top.section("foot_contact"), sim.physics_rate)
+    estimator = parse_estimator(top.section("estimator", default_empty=True))
     top.done()
     return Robot(
         name=name,
@@ -306,7 +327,30 @@ def load_robot(path: str | Path) -> Robot:
         sim=sim,
         joint_dynamics=joint_dynamics,
         foot_contact=foot_contact,
+        estimator=estimator,
     )
+
+
+def parse_estimator(sec: Section) -> EstimatorConfig:
+    """The optional ``estimator:`` block; a key it leaves out keeps its default."""
+    base = EstimatorConfig()
+    units = {
+        "process_position": ("m/√s", 10.0),
+        "process_velocity": ("m/s/√s", 100.0),
+        "process_foot": ("m/√s", 10.0),
+        "foot_position": ("m", 10.0),
+        "foot_velocity": ("m/s", 100.0),
+        "foot_height": ("m", 10.0),
+        "rest_velocity": ("m/s", 100.0),
+        "mocap_position": ("m", 10.0),
+    }
+    kw = {k: sec.number(k, getattr(base, k), positive=True, hi=hi, unit=u)
+          for k, (u, hi) in units.items()}  # fmt: skip
+    kw["swing_factor"] = sec.number("swing_factor", base.swing_factor, lo=1.0, hi=1e9)
+    kw["trust_window"] = sec.number("trust_window", base.trust_window, lo=0.0, hi=0.5)
+    kw["mocap_yaw_tau"] = sec.number("mocap_yaw_tau", base.mocap_yaw_tau, lo=0.0, hi=1e3, unit="s")
+    sec.done()
+    return EstimatorConfig(**kw)
 
 
 def _per_joint(sec: Section, key: str, *, hi: float, unit: str) -> tuple[float, float, float]:
@@ -397,6 +441,7 @@ def robot_from_dict(d: dict) -> Robot:
     )
     sim = d["sim"]
     jd, fc = d.get("joint_dynamics"), d.get("foot_contact")
+    est = d.get("estimator")
     return Robot(
         **{
             **d,
@@ -417,5 +462,6 @@ def robot_from_dict(d: dict) -> Robot:
                 if fc
                 else None
             ),
+            "estimator": EstimatorConfig(**est) if est else EstimatorConfig(),
         }
     )
