@@ -10,6 +10,22 @@ import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
+from trotcli.disturb.config import (
+    Latency,
+    Motor,
+    Noise,
+    Payload,
+    Push,
+    Terrain,
+    check_latency,
+    parse_friction,
+    parse_latency,
+    parse_motor,
+    parse_noise,
+    parse_payload,
+    parse_push,
+    parse_terrain,
+)
 from trotcli.yamlfile import InputError, Section, as_number, brief, finite, read_yaml
 
 
@@ -88,6 +104,19 @@ class SimConfig:
     start_height: float  # m
     start_q: tuple[float, float, float]  # rad
     start_noise: float  # rad
+    # disturbances (trotcli.disturb): none in a robot file, a mission's sim: sets them
+    foot_friction: tuple[float, float, float, float] | None = None  # per foot, Unitree order
+    restitution: float | None = None  # foot-ground, 0 (none) .. 1
+    payload: Payload | None = None
+    motor: Motor | None = None
+    latency: Latency | None = None
+    noise: Noise | None = None
+    push: Push | None = None
+    terrain: Terrain | None = None
+
+    def friction_of(self, leg: int) -> float:
+        """The friction coefficient of foot ``leg`` (Unitree order)."""
+        return self.foot_friction[leg] if self.foot_friction else self.friction
 
 
 @dataclass(frozen=True)
@@ -383,19 +412,53 @@ def _foot_contact(sec: Section, physics_rate: float) -> FootContact:
     return FootContact(torsional, rolling, solref, solimp)
 
 
+_DISTURBANCES = {
+    "restitution": None,  # a number, below
+    "payload": parse_payload,
+    "motor": parse_motor,
+    "latency": parse_latency,
+    "noise": parse_noise,
+    "push": parse_push,
+    "terrain": parse_terrain,
+}
+# accepted as names (a sweep may list them) but not simulated yet: refused in one line
+_NOT_YET = {"estimated_state": "the estimated state is not implemented yet (issue 12's next part)"}
+
+
 def parse_sim(sec: Section, base: SimConfig | None) -> SimConfig:
+    """The ``sim:`` block: the robot file's (``base`` None: the nominal world, every key but
+    the disturbances required) or a mission's overrides of ``base``."""
+
     def get(key: str, **kw) -> float:
         return sec.number(key, getattr(base, key) if base is not None else ..., **kw)
 
+    for key, why in _NOT_YET.items():
+        if sec.has(key):
+            raise sec.error(key, why)
+    friction = base.friction if base is not None else sec.number("friction", positive=True, hi=5.0)
+    feet = base.foot_friction if base is not None else None
+    if base is not None and sec.raw("friction", None) is not None:
+        feet = parse_friction(sec, feet, friction)  # the mission's: a disturbance
+    dist = {}
+    for key, parse in _DISTURBANCES.items():
+        prev = getattr(base, key) if base is not None else None
+        if sec.raw(key, None) is None:  # (raw: a typo of it is named as one)
+            dist[key] = prev
+        elif parse is None:
+            dist[key] = sec.number(key, lo=0.0, hi=1.0)
+        else:
+            dist[key] = parse(sec, prev)
     cfg = SimConfig(
         physics_rate=get("physics_rate", lo=100.0, hi=10000.0, unit="Hz"),
-        friction=get("friction", positive=True, hi=5.0),
+        friction=friction,
         solver_iterations=sec.integer(
             "solver_iterations", base.solver_iterations if base else ..., lo=1, hi=1000
         ),
         start_height=get("start_height", positive=True, hi=1.0, unit="m"),
         start_q=sec.vector("start_q", 3, base.start_q if base else ..., unit="rad"),
         start_noise=get("start_noise", lo=0.0, hi=0.2, unit="rad"),
+        foot_friction=feet,
+        **dist,
     )
     sec.done()
     return cfg
@@ -415,6 +478,7 @@ def with_overrides(robot: Robot, controller: Section | None, sim: Section | None
             raise InputError(robot.source, None, "sim.physics_rate", "must be a multiple of rate")
         key = "physics_rate" if where is sim else "rate"
         raise where.error(key, "the physics rate must be a whole multiple of the control rate")
+    check_latency(sim, out.sim.latency, out.controller.rate, robot.source)
     return out
 
 
@@ -451,7 +515,7 @@ def robot_from_dict(d: dict) -> Robot:
             "q_max": tuple(d["q_max"]),
             "controller": ControllerConfig(**d["controller"]),
             "limits": CommandLimits(**d["limits"]),
-            "sim": SimConfig(**{**sim, "start_q": tuple(sim["start_q"])}),
+            "sim": _sim_from_dict(sim),
             "joint_dynamics": (
                 JointDynamics(**{k: tuple(v) for k, v in jd.items()}) if jd else None
             ),
@@ -465,3 +529,18 @@ def robot_from_dict(d: dict) -> Robot:
             "estimator": EstimatorConfig(**est) if est else EstimatorConfig(),
         }
     )
+
+
+def _tuples(d: dict) -> dict:
+    return {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
+
+
+def _sim_from_dict(sim: dict) -> SimConfig:
+    """SimConfig from its `asdict` form; a log written before the disturbances has none."""
+    kinds = {"payload": Payload, "motor": Motor, "latency": Latency, "noise": Noise}
+    kinds.update(push=Push, terrain=Terrain)
+    out = _tuples(sim)
+    for key, cls in kinds.items():
+        if out.get(key) is not None:
+            out[key] = cls(**_tuples(out[key]))
+    return SimConfig(**out)

@@ -54,6 +54,32 @@ def engine_robot(robot: Robot, engine: str | None) -> Robot:
 def make_sim(
     engine: str, robot: Robot, *, gui: bool = False, realtime: bool = False, seed: int = 0
 ):
-    """A simulator backend of ``engine`` for ``robot``. Raises UnknownEngine, or the engine's
-    SimError (one line) if it cannot start."""
-    return engine_class(engine)(robot, gui=gui, realtime=realtime, seed=seed)
+    """A simulator backend of ``engine`` for ``robot``, behind the disturbances ``robot.sim``
+    sets (:func:`trotcli.disturb.wrap`; none: the bare engine). Raises UnknownEngine, or the
+    engine's SimError (one line) if it cannot start or cannot model a disturbance asked for."""
+    from trotcli.backends.base import SimError
+    from trotcli.disturb import ENGINE_KEYS, active, wrap
+
+    cls = engine_class(engine)
+    can = getattr(cls, "disturbances", frozenset())
+    missing = [k for k in active(robot.sim) if k in ENGINE_KEYS and k not in can]
+    if missing:
+        raise SimError(
+            f"{robot.source}: sim.{missing[0]}: the {engine} engine cannot simulate it "
+            f"(it models: {', '.join(sorted(can)) or 'none'})"
+        )
+    return wrap(cls(robot, gui=gui, realtime=realtime, seed=seed), robot, seed)
+
+
+def simulation_only(robot: Robot) -> str:
+    """Why ``robot`` cannot be run on a real robot: the disturbances it sets, which only a
+    simulator can apply (one line), or "" if none."""
+    from trotcli.disturb import active
+
+    keys = active(robot.sim)
+    if not keys:
+        return ""
+    return (
+        f"sim.{keys[0]}: disturbances are simulation-only ({', '.join('sim.' + k for k in keys)}"
+        " set); remove them to run on the robot"
+    )

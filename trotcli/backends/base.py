@@ -78,3 +78,32 @@ class SimBackend(Backend, Protocol):
     def foot_forces(self) -> list[float]:
         """Normal force (N) of the ground on each foot, legs in Unitree's order."""
         ...
+
+
+@runtime_checkable
+class DisturbableSim(SimBackend, Protocol):
+    """A simulator that models the disturbances only an engine can (see :mod:`trotcli.disturb`).
+
+    Built from ``robot.sim`` when it is made: the feet's friction (``foot_friction``) and
+    restitution, a payload on the trunk, the terrain. The time-varying ones are applied by
+    :mod:`trotcli.disturb` wrappers through the methods below.
+
+    disturbances
+        The ``sim:`` keys this engine models (of :data:`trotcli.disturb.ENGINE_KEYS`);
+        ``make_sim`` refuses a robot that sets another, in one line.
+    """
+
+    disturbances: frozenset[str]
+
+    def kick(self, dv: tuple[float, float, float]) -> None:
+        """Add ``dv`` (m/s, world) to the whole robot's velocity, now."""
+        ...
+
+    def impulse(self, j: tuple[float, float, float]) -> None:
+        """Apply the impulse ``j`` (N·s, world) at the trunk's centre of mass, over the next
+        physics step."""
+        ...
+
+    def ground_height(self, x: float, y: float) -> float:
+        """World z (m) of the ground at (x, y): 0 on the flat floor."""
+        ...

@@ -164,3 +164,29 @@ def merged_urdf(p, cid: int, urdf: str | Path, keep: set[str]) -> str:
             iyz="0",
         )
     return ET.tostring(root, encoding="unicode")
+
+
+PAYLOAD_RADIUS = 0.01  # m: a payload is a small solid sphere (its own inertia negligible)
+
+
+def payload_inertia(mass: float) -> float:
+    """kg·m², the payload's own inertia about each axis (a solid sphere of PAYLOAD_RADIUS)."""
+    return 0.4 * mass * PAYLOAD_RADIUS**2
+
+
+def add_payload(text: str, parent: str, mass: float, pos: tuple[float, float, float]) -> str:
+    """URDF ``text`` with a ``payload`` link of ``mass`` kg fixed at ``pos`` (m, in the
+    ``parent`` link's frame). A link of its own, not merged into the parent: the root's inertial
+    frame must stay the trunk frame (see :func:`merged_urdf`)."""
+    root = ET.fromstring(text)
+    lk = ET.SubElement(root, "link", name="payload")
+    el = ET.SubElement(lk, "inertial")
+    ET.SubElement(el, "origin", xyz="0 0 0", rpy="0 0 0")
+    ET.SubElement(el, "mass", value=repr(float(mass)))
+    i = repr(payload_inertia(mass))
+    ET.SubElement(el, "inertia", ixx=i, iyy=i, izz=i, ixy="0", ixz="0", iyz="0")
+    j = ET.SubElement(root, "joint", name="payload_joint", type="fixed")
+    ET.SubElement(j, "parent", link=parent)
+    ET.SubElement(j, "child", link="payload")
+    ET.SubElement(j, "origin", xyz=" ".join(repr(float(v)) for v in pos), rpy="0 0 0")
+    return ET.tostring(root, encoding="unicode")

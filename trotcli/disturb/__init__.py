@@ -1,0 +1,63 @@
+"""Disturbances in simulation: the field's conditions a mission's `sim:` block can set.
+
+Two kinds. What the engine must model (friction per foot, restitution, a payload, terrain, and
+applying a push) is a capability of each simulator (:class:`trotcli.backends.base.DisturbableSim`),
+built from ``robot.sim`` when the engine is made. What is the same on any engine (command and
+state latency, sensor noise, motor strength and gains, the pushes' schedule) is a module here
+that wraps a backend; :func:`wrap` composes them, and only those that are set, so a mission
+without disturbances runs on the bare engine. Each draws from its own stream of the run's seed
+(:mod:`trotcli.disturb.streams`).
+
+The wrappers stack as the signal flows: the controller's command is delayed by the link, then
+scaled by the motor boards; the engine's true state is pushed on, measured with noise, then
+delayed on its way back.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # trotcli.robot imports this package's config
+    from trotcli.robot import Robot, SimConfig
+
+ENGINE_KEYS = ("friction", "restitution", "payload", "push", "terrain")  # need the engine
+
+
+def wrap(backend: Any, robot: Robot, seed: int) -> Any:
+    """``backend`` (a simulator made for ``robot``) behind the engine-agnostic disturbances
+    ``robot.sim`` sets; ``backend`` itself when there are none."""
+    from trotcli.disturb.latency import CommandLatency, StateLatency
+    from trotcli.disturb.motor import MotorFactors
+    from trotcli.disturb.noise import SensorNoise
+    from trotcli.disturb.push import Pushes
+
+    sim, c = robot.sim, robot.controller
+    period = c.dt
+    out = backend
+    if sim.push is not None:
+        out = Pushes(out, sim.push, seed, period, c.t_limp + c.t_stand + c.t_hold)
+    m = sim.motor
+    if m is not None and (m.kp != 1.0 or m.kd != 1.0 or any(s != 1.0 for s in m.strength)):
+        out = MotorFactors(out, m)
+    lat = sim.latency
+    if lat is not None and lat.command_ms > 0:
+        out = CommandLatency(out, round(lat.command_ms / (1000.0 * period)))
+    if sim.noise is not None and _noisy(sim):
+        out = SensorNoise(out, sim.noise, seed, period)
+    if lat is not None and lat.state_ms > 0:
+        out = StateLatency(out, round(lat.state_ms / (1000.0 * period)))
+    return out
+
+
+def _noisy(sim: SimConfig) -> bool:
+    n = sim.noise
+    return any((n.q, n.dq, n.gyro, n.orientation, n.velocity, n.gyro_walk, *n.gyro_bias))
+
+
+def active(sim: SimConfig) -> list[str]:
+    """The `sim:` keys of the disturbances set (a robot file's nominal world has none)."""
+    keys = ["friction"] if sim.foot_friction is not None else []
+    for key in ("restitution", "payload", "motor", "latency", "noise", "push", "terrain"):
+        if getattr(sim, key) is not None:
+            keys.append(key)
+    return keys
