@@ -422,6 +422,14 @@ class LegOdometry:
         self._t = None
         self._phase = [None] * 4
 
+    def correct(self, x: float, y: float, yaw: float, quat_imu: Sequence[float]) -> None:
+        """Put the trunk at (x m, y m) with yaw ``yaw`` rad (an external pose, e.g. motion
+        capture), ``quat_imu`` being the IMU's orientation now; the velocity and the legs'
+        phase tracking carry on."""
+        self._yaw_offset = yaw_quat(yaw - _yaw(quat_imu))
+        self.quat = quat_mul(self._yaw_offset, quat_imu)
+        self.pos = (x, y, self.pos[2])
+
     def _feet(self, q: Sequence[float]):
         """(foot centre from the trunk origin, Jacobian) per leg, trunk frame."""
         out = []
