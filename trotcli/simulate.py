@@ -6,10 +6,11 @@ from trotcli.runner import RunResult, run
 
 
 def simulate(mission, *, seed: int = 0, **run_kw) -> RunResult:
-    """`trotcli.runner.run` on a fresh headless PyBullet backend (keywords go to run)."""
-    from trotcli.backends.pybullet_sim import PyBulletBackend
+    """`trotcli.runner.run` on a fresh headless PyBullet backend, behind the mission's
+    disturbances (keywords go to run)."""
+    from trotcli.backends import make_sim
 
-    be = PyBulletBackend(mission.robot, seed=seed)
+    be = make_sim("pybullet", mission.robot, seed=seed)
     try:
         return run(mission, be, **run_kw)
     finally:

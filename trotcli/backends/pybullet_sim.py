@@ -45,8 +45,10 @@ import pybullet_data  # noqa: E402
 from pybullet_utils.bullet_client import BulletClient  # noqa: E402
 
 from trotcli.backends.base import SimError  # noqa: E402  (every engine's; importable from here)
-from trotcli.backends.merged_urdf import merged_urdf  # noqa: E402
+from trotcli.backends.merged_urdf import add_payload, merged_urdf  # noqa: E402
 from trotcli.control.types import JointCommand, RobotState  # noqa: E402
+from trotcli.disturb import ENGINE_KEYS  # noqa: E402
+from trotcli.disturb.terrain import Ground  # noqa: E402
 from trotcli.geometry import quat_rotate  # noqa: E402
 from trotcli.robot import JOINT_NAMES, LEG_NAMES, Robot, resolve_urdf  # noqa: E402
 
@@ -65,6 +67,7 @@ class PyBulletBackend:
     # torque held for one 1 ms step chatters the calf once Kd·Δt/I_calf ≳ 1, which the
     # authors' Kd = 10 crosses (I_calf about the knee 0.0049 kg·m² here: 10·0.001/0.0049 ≈ 2)
     controller_overrides: dict[str, float] = {"kd": 5.0, "friction_ff": 0.0}
+    disturbances = frozenset(ENGINE_KEYS)  # what it models of robot.sim (base.DisturbableSim)
 
     def __init__(self, robot: Robot, *, gui: bool = False, realtime: bool = False, seed: int = 0):
         self.robot = robot
@@ -88,7 +91,14 @@ class PyBulletBackend:
         p.setTimeStep(self.dt)
         p.setPhysicsEngineParameter(numSolverIterations=sim.solver_iterations)
         self.plane = p.loadURDF("plane.urdf")
-        p.changeDynamics(self.plane, -1, lateralFriction=1.0)  # friction multiplies: feet set μ
+        self.ground = Ground(sim.terrain, seed)
+        ground = self._build_ground()
+        for g in ground:  # friction and restitution multiply: the feet set them
+            p.changeDynamics(g, -1, lateralFriction=1.0)
+            if sim.restitution is not None:
+                p.changeDynamics(g, -1, restitution=1.0)
+        # contacts with the plane only, or with anything (the robot touches only the ground)
+        self._ground_id = self.plane if len(ground) == 1 else -1
         self.body = self._load_robot(gui)
         names = {}
         for j in range(p.getNumJoints(self.body)):
@@ -98,8 +108,10 @@ class PyBulletBackend:
         self.joints = [names[f"{leg}_{_URDF_JOINT[jn]}"] for leg in LEG_NAMES for jn in JOINT_NAMES]
         self.toes = [names[f"link:{leg}_toe"] for leg in LEG_NAMES]
         self._toe_leg = {link: i for i, link in enumerate(self.toes)}
-        for link in self.toes:
-            p.changeDynamics(self.body, link, lateralFriction=sim.friction)
+        for i, link in enumerate(self.toes):
+            p.changeDynamics(self.body, link, lateralFriction=sim.friction_of(i))
+            if sim.restitution is not None:
+                p.changeDynamics(self.body, link, restitution=sim.restitution)
         # the default velocity motors would fight the torques; switch them off once
         all_j = list(range(p.getNumJoints(self.body)))
         p.setJointMotorControlArray(
@@ -110,6 +122,34 @@ class PyBulletBackend:
         self.t = 0.0
         self._tau = [0.0] * 12
         self._wall0 = None
+        self._force = None  # N over the next physics step (impulse)
+
+    def _build_ground(self) -> list[int]:
+        """The plane, tilted by the slope, and the rough patch on it (trotcli.disturb.terrain)."""
+        p, g = self.p, self.ground
+        w, x, y, z = g.quat
+        if g.terrain.slope:
+            p.resetBasePositionAndOrientation(self.plane, [0, 0, 0], [x, y, z, w])
+        bodies = [self.plane]
+        if g.heights is not None:
+            h = g.heights
+            n = h.shape[0]
+            shape = p.createCollisionShape(
+                pybullet.GEOM_HEIGHTFIELD,
+                meshScale=[g.step, g.step, 1.0],
+                heightfieldData=h.ravel().tolist(),  # [iy, ix]: x runs along PyBullet's rows
+                numHeightfieldRows=n,
+                numHeightfieldColumns=n,
+            )
+            # PyBullet centres a heightfield on its bounds: lift it by half its height range
+            mid = 0.5 * (float(h.min()) + float(h.max()))
+            nrm = g.normal
+            bodies.append(
+                p.createMultiBody(
+                    0, shape, -1, [nrm[0] * mid, nrm[1] * mid, nrm[2] * mid], [x, y, z, w]
+                )
+            )
+        return bodies
 
     def _load_robot(self, gui: bool) -> int:
         """The robot's URDF with its shape-only fixed links merged (the same rigid bodies, a
@@ -117,6 +157,9 @@ class PyBulletBackend:
         p, cid = self.p, self.p._client
         toes = {f"{leg}_toe" for leg in LEG_NAMES}
         text = merged_urdf(p, cid, resolve_urdf(self.robot.urdf), keep=toes)
+        pl = self.robot.sim.payload
+        if pl is not None and pl.mass > 0:
+            text = add_payload(text, "trunk", pl.mass, pl.pos)
         flags = pybullet.URDF_USE_INERTIA_FROM_FILE
         if not gui:
             flags |= pybullet.URDF_IGNORE_VISUAL_SHAPES  # 10x faster to load, same dynamics
@@ -139,13 +182,18 @@ class PyBulletBackend:
             lo, hi = self.robot.q_min[i], self.robot.q_max[i]
             p.resetJointState(self.body, j, min(max(q, lo), hi), 0.0)
         x, y, yaw = start if start is not None else (0.0, 0.0, 0.0)
-        quat = (cos(0.5 * yaw), 0.0, 0.0, sin(0.5 * yaw))
+        if self.ground.flat:
+            quat = (cos(0.5 * yaw), 0.0, 0.0, sin(0.5 * yaw))
+            pos = (x, y, sim.start_height)
+        else:  # lying on the slope, above the bumps
+            pos, quat = self.ground.spawn(x, y, yaw, sim.start_height)
         com = quat_rotate(quat, self._com)  # PyBullet places the base by its centre of mass
         p.resetBasePositionAndOrientation(
             self.body,
-            [x + com[0], y + com[1], sim.start_height + com[2]],
-            [0.0, 0.0, quat[3], quat[0]],
+            [pos[0] + com[0], pos[1] + com[1], pos[2] + com[2]],
+            [quat[1], quat[2], quat[3], quat[0]],
         )
+        self._force = None
         p.resetBaseVelocity(self.body, [0, 0, 0], [0, 0, 0])
         self.t = 0.0
         self._k = 0
@@ -170,6 +218,12 @@ class PyBulletBackend:
         step = pybullet.stepSimulation
         read = pybullet.getJointStates
         cmd_rows = tuple(zip(ff, kp, qr, kd, dqr, strict=True))
+        if self._force is not None:  # cleared by PyBullet after the next physics step
+            com = pybullet.getBasePositionAndOrientation(body, cid)[0]
+            pybullet.applyExternalForce(
+                body, -1, self._force, com, pybullet.WORLD_FRAME, physicsClientId=cid
+            )
+            self._force = None
         for _ in range(self.substeps):
             tau = [
                 lim if (t := f + p_ * (q_ - s[0]) + d_ * (dq_ - s[1])) > lim
@@ -211,7 +265,7 @@ class PyBulletBackend:
             a = ((vel[0] - vp[0]) * k, (vel[1] - vp[1]) * k, (vel[2] - vp[2]) * k + 9.81)
             self._t_acc, self._v_acc, self._acc = self.t, vel, quat_rotate(inv, a)
         contact = [False] * 4
-        for c in pybullet.getContactPoints(body, self.plane, -2, -2, cid):  # -2: every link
+        for c in pybullet.getContactPoints(body, self._ground_id, -2, -2, cid):  # -2: every link
             leg = self._toe_leg.get(c[3])
             if leg is not None:
                 contact[leg] = True
@@ -240,7 +294,7 @@ class PyBulletBackend:
         """Normal force (N) of the plane on each foot, legs in Unitree's order (the emulator's
         footForce)."""
         force = [0.0] * 4
-        for c in pybullet.getContactPoints(self.body, self.plane, -2, -2, self._cid):
+        for c in pybullet.getContactPoints(self.body, self._ground_id, -2, -2, self._cid):
             leg = self._toe_leg.get(c[3])
             if leg is not None:
                 force[leg] += c[9]
@@ -248,6 +302,21 @@ class PyBulletBackend:
 
     def warnings(self) -> list[str]:
         return []
+
+    def kick(self, dv: tuple[float, float, float]) -> None:
+        """Add ``dv`` (m/s, world) to the robot's velocity: the base's, which the links'
+        follow (their joint velocities are relative)."""
+        v, w = pybullet.getBaseVelocity(self.body, self._cid)
+        pybullet.resetBaseVelocity(
+            self.body, [v[0] + dv[0], v[1] + dv[1], v[2] + dv[2]], w, physicsClientId=self._cid
+        )
+
+    def impulse(self, j: tuple[float, float, float]) -> None:
+        """``j`` (N·s, world) at the trunk's centre of mass: j/Δt over the next physics step."""
+        self._force = [j[0] / self.dt, j[1] / self.dt, j[2] / self.dt]
+
+    def ground_height(self, x: float, y: float) -> float:
+        return self.ground.height(x, y)
 
     def close(self) -> None:
         with contextlib.suppress(pybullet.error):
