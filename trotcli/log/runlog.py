@@ -122,20 +122,6 @@ def log_path(out_dir: Path, mission_name: str, now: dt.datetime | None = None) -
     raise FileExistsError(f"{base}.mcap and {_MAX_TRIES - 1} numbered names are all taken")
 
 
-def release(path: Path) -> None:
-    """Give back a path from :func:`log_path` that will not be written after all (removed if
-    it is still empty)."""
-    with _claimed_lock:
-        mine = Path(path) in _claimed
-        _claimed.discard(Path(path))
-    if mine:
-        try:
-            if os.path.getsize(path) == 0:
-                os.unlink(path)
-        except OSError:
-            pass
-
-
 def run_config(mission, t_zero: float) -> dict:
     """Everything needed to interpret (and replay) the run: resolved robot and mission."""
     m = {
