@@ -169,3 +169,13 @@ def comparison_table(rows: list[tuple[str, dict]]) -> str:
         "trips",
     ]
     return format_table(headers, out)
+
+
+def disturbances_line(config: dict) -> str:
+    """The report header's "disturbances: ..." line from a log's config, "" when the run had
+    none (see trotcli.disturb.describe)."""
+    from trotcli.disturb.describe import describe
+
+    robot = config.get("robot") if isinstance(config, dict) else None
+    text = describe(robot.get("sim") if isinstance(robot, dict) else None)
+    return f"disturbances: {text}" if text else ""
