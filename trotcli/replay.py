@@ -129,7 +129,7 @@ def replay_commands(src: Path, out_dir: Path) -> Path:
     The new log has the original's mission, reference and command stream, so `trot analyze`
     compares the two directly.
     """
-    from trotcli.backends.pybullet_sim import PyBulletBackend
+    from trotcli.backends import make_sim
 
     d = read_log(src)
     m = _mission_of(d)
@@ -139,7 +139,7 @@ def replay_commands(src: Path, out_dir: Path) -> Path:
     n = commands_before_gap(tk.t)
     seed = _seed_of(d)
     dst = log_path(out_dir, f"{m.name}-commands")
-    be = PyBulletBackend(m.robot, seed=seed)
+    be = make_sim("pybullet", m.robot, seed=seed)  # with the run's disturbances
     w, x, y, z = tk.quat[0]
     yaw0 = float(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
     state = be.reset((float(tk.pos[0, 0]), float(tk.pos[0, 1]), yaw0))

@@ -180,17 +180,22 @@ def run_cmd(
         raise
     try:  # from here the process ends with this verb: no signal may kill its exit
         if backend == "sim":
-            from trotcli.backends.pybullet_sim import PyBulletBackend, SimError
+            from trotcli.backends import make_sim
+            from trotcli.backends.base import SimError
 
-            try:
-                be = PyBulletBackend(m.robot, gui=gui, realtime=realtime, seed=seed)
+            try:  # behind the mission's disturbances (trotcli.disturb)
+                be = make_sim("pybullet", m.robot, gui=gui, realtime=realtime, seed=seed)
             except SimError as exc:
                 click.echo(f"trot: error: {exc}", err=True)
                 raise SystemExit(EXIT_BAD_INPUT) from None
             where = "sim"
         else:
+            from trotcli.backends import simulation_only
             from trotcli.backends.udp import BackendError, UdpBackend
 
+            if why := simulation_only(m.robot):  # never a silently ignored disturbance
+                click.echo(f"trot: error: {mission}: {why}", err=True)
+                raise SystemExit(EXIT_BAD_INPUT)
             pose = _pose_source(pose_source, pose_sender, m.robot)
             try:
                 be = UdpBackend(
