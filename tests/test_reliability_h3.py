@@ -519,3 +519,16 @@ def test_sim_robot_client_option_is_checked():
         assert r.exit_code == 2, r.output
         lines = r.output.strip().splitlines()
         assert len(lines) == 1 and needle in lines[0], lines
+
+
+# -- item 9: one truthful time for a stop -----------------------------------------------------
+
+
+def test_a_stop_says_when_in_mission_time_or_which_part_of_the_start_up():
+    from trotcli.runner import when
+
+    t_trot0, t_zero = 3.5, 5.0  # a path mission: start-up, then a 1.5 s lead-in
+    assert when(0.51, t_zero, t_trot0) == "during start-up, at robot time 0.51 s"
+    assert when(4.0, t_zero, t_trot0) == "during the lead-in, at robot time 4.00 s"
+    assert when(5.5, t_zero, t_trot0) == "at t = 0.50 s"
+    assert when(5.0 - 1e-12, t_zero, t_trot0) == "at t = 0.00 s"  # never "-0.00"

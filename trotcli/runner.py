@@ -229,7 +229,7 @@ def when(t: float, t_zero: float, t_trot0: float) -> str:
     """Robot time ``t`` (s) as a stop or trip reports it: mission time once it has begun,
     else which part of the start-up it fell in, in robot time."""
     if t >= t_zero - 1e-9:
-        return f"at t = {t - t_zero:.2f} s"
+        return f"at t = {max(0.0, t - t_zero):.2f} s"  # (a tick 1e-12 s early: not "-0.00")
     part = "start-up" if t < t_trot0 - 1e-9 else "the lead-in"
     return f"during {part}, at robot time {t:.2f} s"
 
