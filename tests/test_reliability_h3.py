@@ -3,6 +3,7 @@ be written any more, signals at any instant, and an emulator that serves one cli
 
 from __future__ import annotations
 
+import contextlib
 import datetime as dt
 import errno
 import os
@@ -370,14 +371,19 @@ def test_check_stopped_by_sigterm_finishes_its_logs_and_exits_1(tmp_path):
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        start_new_session=True,  # its own process group, for the clean-up below
     )
-    for _ in range(1000):  # until both workers are running a mission
-        if len([p for p in out.glob("*.mcap") if p.stat().st_size > 0]) >= 2:
-            break
-        time.sleep(0.01)
-    time.sleep(0.2)
-    proc.send_signal(signal.SIGTERM)  # the parent only, as a service manager would
-    stdout, err = proc.communicate(timeout=60)
+    try:
+        for _ in range(1000):  # until both workers are running a mission
+            if len([p for p in out.glob("*.mcap") if p.stat().st_size > 0]) >= 2:
+                break
+            time.sleep(0.01)
+        time.sleep(0.2)
+        proc.send_signal(signal.SIGTERM)  # the parent only, as a service manager would
+        stdout, err = proc.communicate(timeout=60)
+    finally:  # workers a dead parent left behind (the bug this test is for) go too
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
     assert proc.returncode == 1, stdout + err
     assert "Traceback" not in err
     assert "check stopped: SIGTERM" in err
