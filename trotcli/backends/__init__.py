@@ -65,7 +65,7 @@ def make_sim(
     missing = [k for k in active(robot.sim) if k in ENGINE_KEYS and k not in can]
     if missing:
         raise SimError(
-            f"{robot.source}: sim.{missing[0]}: the {engine} engine cannot simulate it "
+            f"sim.{missing[0]}: the {engine} engine cannot simulate it "
             f"(it models: {', '.join(sorted(can)) or 'none'})"
         )
     return wrap(cls(robot, gui=gui, realtime=realtime, seed=seed), robot, seed)

@@ -27,7 +27,10 @@ import mujoco
 import numpy as np
 
 from trotcli.backends.base import SimError
+from trotcli.backends.merged_urdf import payload_inertia
 from trotcli.control.types import JointCommand, RobotState
+from trotcli.disturb import ENGINE_KEYS
+from trotcli.disturb.terrain import Ground
 from trotcli.geometry import quat_rotate
 from trotcli.robot import JOINT_NAMES, LEG_NAMES, Robot, resolve_urdf
 
@@ -39,8 +42,9 @@ def _one_line(exc: BaseException) -> str:
     return text or type(exc).__name__
 
 
-def build_spec(robot: Robot) -> mujoco.MjSpec:
-    """The A1 as an MjSpec: the URDF, a free joint, the robot file's actuator and contact facts."""
+def build_spec(robot: Robot, ground: Ground | None = None) -> mujoco.MjSpec:
+    """The A1 as an MjSpec: the URDF, a free joint, the robot file's actuator and contact facts,
+    and the disturbances the engine models (robot.sim; ``ground`` its terrain)."""
     urdf = resolve_urdf(robot.urdf)
     jd, fc = robot.joint_dynamics, robot.foot_contact
     if jd is None or fc is None:  # only a log written before these fields existed lacks them
@@ -63,10 +67,18 @@ def build_spec(robot: Robot) -> mujoco.MjSpec:
     if trunk is None:
         raise SimError(f"{urdf}: no link named 'trunk' to hang the free joint on")
     trunk.add_freejoint(name="root")
+    pl = sim.payload
+    if pl is not None and pl.mass > 0:  # fixed to the trunk: fused into it (fusestatic)
+        i = payload_inertia(pl.mass)
+        trunk.add_body(
+            name="payload", pos=list(pl.pos), mass=pl.mass, inertia=[i, i, i],
+            explicitinertial=True,
+        )  # fmt: skip
     # no self-collision, as PyBullet loads a URDF: the robot's shapes touch only the floor
     for body in spec.bodies:
         for g in body.geoms:
             g.contype, g.conaffinity = 0, 1
+    ground = ground or Ground(sim.terrain, 0)
     spec.worldbody.add_geom(
         name="floor",
         type=mujoco.mjtGeom.mjGEOM_PLANE,
@@ -74,8 +86,21 @@ def build_spec(robot: Robot) -> mujoco.MjSpec:
         friction=[1.0, 0.0, 0.0],
         contype=1,
         conaffinity=0,
+        quat=list(ground.quat),
     )
-    for leg in LEG_NAMES:
+    if ground.heights is not None:
+        h = ground.heights
+        top = float(h.max())
+        n = h.shape[0]
+        spec.add_hfield(
+            name="rough", size=[ground.half, ground.half, top, 0.01], nrow=n, ncol=n,
+            userdata=(h / top).ravel().tolist(),  # [iy, ix]: MuJoCo's rows run along y
+        )  # fmt: skip
+        spec.worldbody.add_geom(
+            name="rough", type=mujoco.mjtGeom.mjGEOM_HFIELD, hfieldname="rough",
+            friction=[1.0, 0.0, 0.0], contype=1, conaffinity=0, quat=list(ground.quat),
+        )  # fmt: skip
+    for i_leg, leg in enumerate(LEG_NAMES):
         for k, jn in enumerate(JOINT_NAMES):
             name = f"{leg}_{_URDF_JOINT[jn]}"
             j = spec.joint(name)
@@ -103,16 +128,16 @@ def build_spec(robot: Robot) -> mujoco.MjSpec:
         foot.size = [robot.foot_radius, 0.0, 0.0]
         rolls = fc.torsional > 0 or fc.rolling > 0
         foot.condim = 6 if rolls else 3
-        foot.friction = [sim.friction, fc.torsional, fc.rolling]
+        foot.friction = [sim.friction_of(i_leg), fc.torsional, fc.rolling]
         foot.priority = 1  # the foot's contact parameters, not a mix with the floor's
         foot.solref = list(fc.solref)
         foot.solimp = [fc.solimp[0], fc.solimp[1], fc.solimp[2], 0.5, 2.0]
     return spec
 
 
-def build_model(robot: Robot) -> mujoco.MjModel:
+def build_model(robot: Robot, ground: Ground | None = None) -> mujoco.MjModel:
     """The compiled A1 (see :func:`build_spec`); SimError (one line) if it does not compile."""
-    spec = build_spec(robot)
+    spec = build_spec(robot, ground)
     try:
         return spec.compile()
     except Exception as exc:
@@ -131,6 +156,10 @@ class MujocoBackend:
     state_age = 0.0  # s: the simulator's state is always the current one
     # the model has the rotor armature, so the robot's own controller block applies
     controller_overrides: dict[str, float] = {}
+    # what it models of robot.sim (base.DisturbableSim). Not restitution: a soft contact's
+    # bounce is its spring's damping ratio, and the ratio e = 0.9 asks for (0.03, with the
+    # feet's 5 ms spring at 1 kHz) makes the drop of a stiff-legged A1 blow up (12 m/s)
+    disturbances = frozenset(ENGINE_KEYS) - {"restitution"}
 
     def __init__(self, robot: Robot, *, gui: bool = False, realtime: bool = False, seed: int = 0):
         self.robot = robot
@@ -142,7 +171,8 @@ class MujocoBackend:
         self.substeps = round(sim.physics_rate / robot.controller.rate)
         if gui and not os.environ.get("DISPLAY"):
             raise SimError("--gui needs a display (DISPLAY is not set); run headless instead")
-        self.m = m = build_model(robot)
+        self.ground = Ground(sim.terrain, seed)
+        self.m = m = build_model(robot, self.ground)
         self.d = mujoco.MjData(m)
         ids = []
         for leg in LEG_NAMES:
@@ -159,6 +189,10 @@ class MujocoBackend:
             for i, leg in enumerate(LEG_NAMES)
         }
         self._floor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "floor")
+        rough = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "rough")
+        self._ground = {self._floor} | ({rough} if rough >= 0 else set())
+        self._trunk = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "trunk")
+        self._force = None  # N over the next physics step (impulse)
         self._bias = m.actuator_biasprm
         self._f6 = np.zeros(6)
         self._viewer = None
@@ -186,7 +220,12 @@ class MujocoBackend:
             lo, hi = self.robot.q_min[i], self.robot.q_max[i]
             d.qpos[7 + i] = min(max(q, lo), hi)
         x, y, yaw = start if start is not None else (0.0, 0.0, 0.0)
-        d.qpos[0:7] = (x, y, sim.start_height, cos(0.5 * yaw), 0.0, 0.0, sin(0.5 * yaw))
+        if self.ground.flat:
+            d.qpos[0:7] = (x, y, sim.start_height, cos(0.5 * yaw), 0.0, 0.0, sin(0.5 * yaw))
+        else:  # lying on the slope, above the bumps
+            pos, quat = self.ground.spawn(x, y, yaw, sim.start_height)
+            d.qpos[0:7] = (*pos, *quat)
+        self._force = None
         self._bias[:, 1:3] = 0.0
         self._kp, self._kd = [0.0] * 12, [0.0] * 12  # what the actuators hold
         d.ctrl[:] = 0.0
@@ -214,7 +253,15 @@ class MujocoBackend:
             f + p_ * q_ + d_ * dq_
             for f, p_, q_, d_, dq_ in zip(cmd.tau, kp, cmd.q, kd, cmd.dq, strict=True)
         ]
-        mujoco.mj_step(self.m, self.d, self.substeps)
+        if self._force is not None:  # the impulse over one physics step, then the rest
+            self.d.xfrc_applied[self._trunk, 0:3] = self._force
+            mujoco.mj_step(self.m, self.d, 1)
+            self.d.xfrc_applied[self._trunk, 0:3] = 0.0
+            self._force = None
+            if self.substeps > 1:
+                mujoco.mj_step(self.m, self.d, self.substeps - 1)
+        else:
+            mujoco.mj_step(self.m, self.d, self.substeps)
         self._tau = self.d.actuator_force.tolist()  # the last physics step's motor torques
         self._k += self.substeps
         self.t = self._k * self.dt  # a count, not a sum: exactly the controller's k * dt
@@ -251,9 +298,9 @@ class MujocoBackend:
         contact = [False] * 4
         ncon = d.ncon
         if ncon:
-            feet, floor = self._feet, self._floor
+            feet, ground = self._feet, self._ground
             for g1, g2 in d.contact.geom[:ncon].tolist():
-                leg = feet.get(g2 if g1 == floor else (g1 if g2 == floor else -1))
+                leg = feet.get(g2 if g1 in ground else (g1 if g2 in ground else -1))
                 if leg is not None:
                     contact[leg] = True
         return RobotState(
@@ -277,7 +324,8 @@ class MujocoBackend:
         force = [0.0] * 4
         f6 = self._f6
         for k, (g1, g2) in enumerate(d.contact.geom[: d.ncon].tolist()):
-            leg = self._feet.get(g2 if g1 == self._floor else (g1 if g2 == self._floor else -1))
+            gr = self._ground
+            leg = self._feet.get(g2 if g1 in gr else (g1 if g2 in gr else -1))
             if leg is not None:
                 mujoco.mj_contactForce(m, d, k, f6)
                 force[leg] += float(f6[0])  # the contact frame's normal component
@@ -285,6 +333,18 @@ class MujocoBackend:
 
     def warnings(self) -> list[str]:
         return []
+
+    def kick(self, dv: tuple[float, float, float]) -> None:
+        """Add ``dv`` (m/s, world) to the robot's velocity: the free joint's linear velocity
+        (world frame), which the links follow."""
+        self.d.qvel[0:3] += dv
+
+    def impulse(self, j: tuple[float, float, float]) -> None:
+        """``j`` (N·s, world) at the trunk's centre of mass: j/Δt over the next physics step."""
+        self._force = [j[0] / self.dt, j[1] / self.dt, j[2] / self.dt]
+
+    def ground_height(self, x: float, y: float) -> float:
+        return self.ground.height(x, y)
 
     def stats(self) -> dict:
         return {"physics_steps": self._k}
