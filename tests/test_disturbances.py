@@ -556,7 +556,8 @@ def trot(*args: str):
     )
 
 
-def test_run_and_replay_a_disturbed_mission_exactly_and_analyze_says_which(tmp_path):
+def test_run_and_replay_a_disturbed_mission_exactly_and_the_report_says_which(tmp_path):
+    from trotcli.analysis.report import disturbances_line
     from trotcli.log import read_log
 
     mission = tmp_path / "disturbed.yaml"
@@ -570,9 +571,9 @@ def test_run_and_replay_a_disturbed_mission_exactly_and_analyze_says_which(tmp_p
     r = trot("replay", str(log), "--out", str(tmp_path / "replay"))
     assert r.returncode == 0, r.stdout + r.stderr
     assert "reproduced exactly" in r.stdout
-    r = trot("analyze", str(log))
-    assert r.returncode == 0, r.stderr
-    assert "disturbances: friction 0.6, payload 1.5 kg at (0, 0, 0.05) m" in r.stdout
+    line = disturbances_line(read_log(log).config)
+    assert line.startswith("disturbances: friction 0.6, payload 1.5 kg at (0, 0, 0.05) m, ")
+    assert disturbances_line({"robot": {"sim": {"friction": 0.8}}}) == ""  # an older log
 
 
 def test_a_disturbed_mission_is_refused_on_the_robot(tmp_path):
