@@ -453,10 +453,13 @@ class LegOdometry:
         gyro: Sequence[float],
         phase: Sequence[int] | None = None,
         contact: Sequence[bool] | None = None,
+        acc: Sequence[float] | None = None,
     ) -> None:
         """Advance to time ``t`` (s, any clock) with one measurement: q rad, dq rad/s (12),
         quat_imu (w, x, y, z, IMU world <- body), gyro rad/s (body), phase per leg (the
-        command in force), contact per leg. Updates :attr:`pos`, :attr:`vel`, :attr:`quat`."""
+        command in force), contact per leg. Updates :attr:`pos`, :attr:`vel`, :attr:`quat`.
+        ``acc`` (the accelerometer) is not used: it is taken so that every pose source of
+        this kind (trotcli.estimation.source.EstimatorPose) is called the same way."""
         quat = quat_mul(self._yaw_offset, quat_imu)
         self.quat = quat
         feet = self._feet(q)

@@ -46,7 +46,6 @@ GRAVITY = 9.81  # m/s², as the simulators set it
 STAND_SETTLE = 0.3  # s, a standing-up leg's trust ramp (its foot unfolds through the air first)
 MAX_DT = 0.05  # s: over a longer gap the accelerometer is not integrated (no data in between)
 REANCHOR_GAP = 1.0  # s without a pose: the next one re-anchors instead of being filtered in
-_I6 = np.arange(6)
 
 
 def _quat_mul(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, float, float]:
@@ -114,10 +113,12 @@ class LinearKalmanFilter:
         self._rv = (cfg.foot_position**2, cfg.foot_velocity**2, cfg.foot_height**2)
         self._X = np.zeros((3, 6))
         self._P = np.zeros((2, 6, 6))
-        self._Y = np.zeros((3, 12))
-        self._R = np.ones((2, 12))
-        self._q = np.zeros(6)
+        self._Pd = self._P.reshape(2, 36)[:, ::7]  # views of the diagonals
+        self._PCt = np.zeros((2, 6, 12))
+        self._S = np.zeros((2, 12, 12))
+        self._Sd = self._S.reshape(2, 144)[:, ::13]
         self._t: float | None = None
+        self._n = 0  # updates
         self._yaw_fix = (1.0, 0.0, 0.0, 0.0)
         self._quat_imu = (1.0, 0.0, 0.0, 0.0)
         self._feet_b: list[tuple[float, float, float]] = [(0.0, 0.0, 0.0)] * 4
@@ -146,8 +147,8 @@ class LinearKalmanFilter:
         P = self._P
         P[:] = 0.0
         fp = cfg.foot_position**2
-        P[0][_I6, _I6] = (1e-6, 0.01, fp, fp, fp, fp)  # x, y: the start pose defines the frame
-        P[1][_I6, _I6] = (0.01, 0.01, fp, fp, fp, fp)
+        self._Pd[0] = (1e-6, 0.01, fp, fp, fp, fp)  # x, y: the start pose defines the frame
+        self._Pd[1] = (0.01, 0.01, fp, fp, fp, fp)
         self._t = sensors.t
         self._phase = [None] * 4
         self._t_pose = None
@@ -171,7 +172,7 @@ class LinearKalmanFilter:
         self.trust = trust
         cfg, X, P = self.config, self._X, self._P
 
-        # -- predict ----------------------------------------------------------------------
+        # -- predict (the mean on Python floats: cheaper than NumPy on 18 numbers) ----------
         if dt <= MAX_DT:
             ax, ay, az = sensors.acc
             a = (
@@ -182,57 +183,64 @@ class LinearKalmanFilter:
         else:
             a = (0.0, 0.0, 0.0)
         h = 0.5 * dt * dt
+        xs = X.tolist()
         for k in range(3):
-            row = X[k]
+            row = xs[k]
             row[0] += row[1] * dt + a[k] * h
             row[1] += a[k] * dt
-        X[:, 2:] += np.array(rolls).T * (np.array(trust) * dt)
+            for i in range(4):
+                row[2 + i] += rolls[i][k] * trust[i] * dt
         P[:, 0, :] += dt * P[:, 1, :]  # A P A^T with A = I + dt·(p <- v), in place
         P[:, :, 0] += dt * P[:, :, 1]
         sf = self._sf
         factor = [1.0 + (1.0 - w) * sf for w in trust]
         fq = cfg.process_foot**2 * dt
-        q = self._q
-        q[0] = cfg.process_position**2 * dt
-        q[1] = cfg.process_velocity**2 * dt
-        q[2:] = [fq * f for f in factor]
-        P[:, _I6, _I6] += q
+        self._Pd += [cfg.process_position**2 * dt, cfg.process_velocity**2 * dt] + [
+            fq * f for f in factor
+        ]
 
         # -- measure ----------------------------------------------------------------------
-        Y, Rd = self._Y, self._R
         rp, rv, rh = self._rv
         r = self._radius
-        v_pred = X[:, 1]
-        pz = X[2, 0]
+        vpx, vpy, vpz = xs[0][1], xs[1][1], xs[2][1]
+        pz = xs[2][0]
+        yx, yy, yz = [0.0] * 12, [0.0] * 12, [0.0] * 12
+        rxy, rz = [1.0] * 12, [1.0] * 12
         for i in range(4):
             w = trust[i]
             f = factor[i]
             fx, fy, fz = feet[i]
-            Y[0, i], Y[1, i], Y[2, i] = -fx, -fy, -fz
+            yx[i], yy[i], yz[i] = -fx, -fy, -fz
             vx, vy, vz = vlegs[i]
             u = 1.0 - w
-            Y[0, 4 + i] = w * vx + u * v_pred[0]
-            Y[1, 4 + i] = w * vy + u * v_pred[1]
-            Y[2, 4 + i] = w * vz + u * v_pred[2]
-            Y[2, 8 + i] = w * r + u * (pz + fz)
-            Rd[:, i] = rp * f
-            Rd[:, 4 + i] = rv * f
-            Rd[1, 8 + i] = rh * f
+            yx[4 + i] = w * vx + u * vpx
+            yy[4 + i] = w * vy + u * vpy
+            yz[4 + i] = w * vz + u * vpz
+            yz[8 + i] = w * r + u * (pz + fz)
+            rxy[i] = rz[i] = rp * f
+            rxy[4 + i] = rz[4 + i] = rv * f
+            rz[8 + i] = rh * f
         if not grounded:  # limp or damping: the trunk lies (or is held) still
-            Y[:, 4:8] = 0.0
-            Rd[:, 4:8] = 4.0 * cfg.rest_velocity**2
-        PCt = P @ self._Ct  # (2, 6, 12)
-        S = self._C @ PCt
-        S[:, range(12), range(12)] += Rd
-        KT = np.linalg.solve(S, PCt.transpose(0, 2, 1))  # K^T = S^-1 C P, (2, 12, 6)
+            rest = 4.0 * cfg.rest_velocity**2
+            for j in range(4, 8):
+                yx[j] = yy[j] = yz[j] = 0.0
+                rxy[j] = rz[j] = rest
+        X[:] = xs
+        Y = np.array((yx, yy, yz))
+        PCt = np.matmul(P, self._Ct, out=self._PCt)  # (2, 6, 12)
+        np.matmul(self._C, PCt, out=self._S)
+        self._Sd += (rxy, rz)
+        KT = np.linalg.solve(self._S, PCt.transpose(0, 2, 1))  # K^T = S^-1 C P, (2, 12, 6)
         X[0:2] += (Y[0:2] - X[0:2] @ self._Cxy_t) @ KT[0]
         X[2] += (Y[2] - X[2] @ self._Cz_t) @ KT[1]
         P -= PCt @ KT
-        for i in range(4):
-            if trust[i] == 0.0:
-                self._untether(i, feet[i], rp)
-        P += P.transpose(0, 2, 1)
-        P *= 0.5
+        off = [i for i in range(4) if trust[i] == 0.0]
+        if off:
+            self._untether(off, feet, rp)
+        self._n += 1
+        if self._n % 64 == 0:  # rounding makes P drift from symmetric, slowly: fold it back
+            P += P.transpose(0, 2, 1)
+            P *= 0.5
         self.estimate = self._estimate(t, quat, R, sensors.gyro)
         return self.estimate
 
@@ -332,18 +340,16 @@ class LinearKalmanFilter:
         self._feet_b = feet_b
         return feet, vlegs, rolls
 
-    def _untether(self, i: int, foot: tuple[float, float, float], var: float) -> None:
+    def _untether(self, legs: list[int], feet, var: float) -> None:
         """A foot off the ground carries no information: its state is where the leg puts it,
         f_i = p + R·r_i (covariance: p's, plus the kinematics' own), so it lands where the foot
         really is instead of lagging behind it (which drags the trunk back at every step)."""
         X, P = self._X, self._P
-        j = 2 + i
-        X[0, j] = X[0, 0] + foot[0]
-        X[1, j] = X[1, 0] + foot[1]
-        X[2, j] = X[2, 0] + foot[2]
-        P[:, j, :] = P[:, 0, :]
-        P[:, :, j] = P[:, :, 0]
-        P[:, j, j] = P[:, 0, 0] + var
+        js = [2 + i for i in legs]
+        X[:, js] = X[:, 0:1] + np.array([feet[i] for i in legs]).T
+        P[:, js, :] = P[:, 0:1, :]
+        P[:, :, js] = P[:, :, 0:1]
+        self._Pd[:, js] = self._Pd[:, 0:1] + var
 
     def _trust(
         self, t: float, phase: Sequence[int] | None, contact: Sequence[bool] | None
