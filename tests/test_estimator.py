@@ -73,7 +73,7 @@ def test_kf_velocity_with_sensor_noise_beats_odometry(trot):
 
 def test_kf_position_does_not_drift_while_trotting(trot):
     """A swing foot's state is untethered (put where the leg is): a state that lagged behind
-    the swinging foot would drag the trunk back by ~1 % of the distance at every step."""
+    the swinging foot drags the trunk back at every step (2.8 cm over these 1.15 m)."""
     robot, rec = trot
     e = evaluate(rec, kf(robot))
     print(f"drift {e.pos_drift * 100:.2f} cm over {e.distance:.2f} m")
@@ -154,3 +154,70 @@ def test_simulators_report_the_accelerometer(robot, engine):
         assert np.mean(norms[-100:]) == pytest.approx(9.81, abs=0.1)
     finally:
         be.close()
+
+
+def test_estimated_backend_feeds_the_controller_the_estimate(robot):
+    """The simulator's "estimated state": the run sees the estimate, the truth stays beside
+    it, and the two agree within a centimetre over the short trot."""
+    from trotcli.estimation.source import EstimatedBackend
+    from trotcli.runner import run
+
+    m = mission_from_text(MISSION, "est-trot.yaml", engine_robot(robot, "pybullet"))
+    worst = [0.0]
+
+    class Watch(EstimatedBackend):
+        def _estimated(self, s, e):
+            out = super()._estimated(s, e)
+            worst[0] = max(worst[0], math.dist(s.pos, e.pos))
+            return out
+
+    be = Watch(make_sim("pybullet", m.robot), LinearKalmanFilter(m.robot))
+    try:
+        res = run(m, be)
+    finally:
+        be.close()
+    assert res.status == "done"
+    assert be.truth.pos != be.estimate.pos  # what the runner saw was not the truth
+    assert math.dist(res.trace.pose[-1, :2], be.estimate.pos[:2]) < 0.01
+    assert worst[0] < 0.03
+
+
+def test_estimator_pose_fuses_a_udp_pose_stream(trot):
+    """EstimatorPose is called as LegOdometry is (UdpBackend's pose=), and with a stream it
+    fuses each pose datagram instead of replacing the estimate with it."""
+    import socket
+
+    from trotcli.backends.pose import UdpPoseSource, encode_pose
+    from trotcli.estimation.source import ESTIMATOR_WARNING, EstimatorPose
+
+    robot, rec = trot
+    plain = EstimatorPose(robot)
+    assert plain.warning() == ESTIMATOR_WARNING and plain.age() == math.inf
+    ref = LinearKalmanFilter(robot)
+    ref.reset(Sensors(0.0, rec.q[0], [0.0] * 12, tuple(rec.quat[0]), (0, 0, 0), rec.acc[0]))
+    plain.reset(tuple(rec.quat[0]), rec.q[0].tolist())
+    for k in range(1, 200):
+        args = (rec.t[k], rec.q[k], rec.dq[k], tuple(rec.quat[k]), rec.gyro[k])
+        plain.update(*args, rec.phase[k], rec.contact[k], acc=rec.acc[k])
+        e = ref.update(Sensors(*args, rec.acc[k], rec.contact[k]), rec.phase[k])
+    assert plain.pos == e.pos and plain.vel == e.vel
+
+    with UdpPoseSource(("127.0.0.1", 0)) as stream:
+        pose = EstimatorPose(robot, stream=stream)
+        assert pose.warning() is None
+        out = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            pose.reset(tuple(rec.quat[0]), rec.q[0].tolist())
+            k = 1
+            out.sendto(encode_pose(1, 0.0, (0.5, -0.25, 0.1), (1.0, 0.0, 0.0, 0.0)), stream.address)
+            for _ in range(200):  # the datagram crosses loopback: poll until it is fused
+                args = (rec.t[k], rec.q[k], rec.dq[k], tuple(rec.quat[k]), rec.gyro[k])
+                pose.update(*args, rec.phase[k], rec.contact[k], acc=rec.acc[k])
+                k += 1
+                if stream.received:
+                    break
+        finally:
+            out.close()
+        assert stream.received == 1
+        assert pose.pos == pytest.approx((0.5, -0.25, 0.1), abs=1e-9)  # the first re-anchors
+        assert pose.age() < 1.0
