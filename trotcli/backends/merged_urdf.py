@@ -23,6 +23,8 @@ from pathlib import Path
 import numpy as np
 import pybullet
 
+from trotcli.disturb.config import payload_inertia
+
 Matrix = np.ndarray
 
 
@@ -164,14 +166,6 @@ def merged_urdf(p, cid: int, urdf: str | Path, keep: set[str]) -> str:
             iyz="0",
         )
     return ET.tostring(root, encoding="unicode")
-
-
-PAYLOAD_RADIUS = 0.01  # m: a payload is a small solid sphere (its own inertia negligible)
-
-
-def payload_inertia(mass: float) -> float:
-    """kg·m², the payload's own inertia about each axis (a solid sphere of PAYLOAD_RADIUS)."""
-    return 0.4 * mass * PAYLOAD_RADIUS**2
 
 
 def add_payload(text: str, parent: str, mass: float, pos: tuple[float, float, float]) -> str:

@@ -27,9 +27,9 @@ import mujoco
 import numpy as np
 
 from trotcli.backends.base import SimError
-from trotcli.backends.merged_urdf import payload_inertia
 from trotcli.control.types import JointCommand, RobotState
 from trotcli.disturb import ENGINE_KEYS
+from trotcli.disturb.config import payload_inertia
 from trotcli.disturb.terrain import Ground
 from trotcli.geometry import quat_rotate
 from trotcli.robot import JOINT_NAMES, LEG_NAMES, Robot, resolve_urdf

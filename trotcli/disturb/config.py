@@ -22,6 +22,14 @@ class Payload:
     pos: tuple[float, float, float]  # m, where, in the trunk frame (from the trunk origin)
 
 
+PAYLOAD_RADIUS = 0.01  # m: a payload is a small solid sphere (its own inertia negligible)
+
+
+def payload_inertia(mass: float) -> float:
+    """kg·m², the payload's own inertia about each axis (a solid sphere of PAYLOAD_RADIUS)."""
+    return 0.4 * mass * PAYLOAD_RADIUS**2
+
+
 @dataclass(frozen=True)
 class Motor:
     strength: tuple[float, ...]  # 12 factors on the torque each motor produces
