@@ -9,6 +9,7 @@ import json
 import numpy as np
 
 from trotcli.analysis.metrics import RunData
+from trotcli.log import schemas
 from trotcli.mission.velocity import Segment
 
 
@@ -17,9 +18,57 @@ def yaw_from_quat(q: np.ndarray) -> np.ndarray:
     return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
-# The tick fields run_data reads: `trot analyze` decodes only these (a 1-hour log's every
-# field would take 1.7 GB as float64).
+# The tick fields the analysis reads. With read_run, the reader keeps per tick only what
+# derive_ticks makes of them (72 bytes: a 1-hour log's 1.8 million ticks in 130 MB; every
+# field as float64 would take 1.7 GB).
 TICK_FIELDS = ("t", "pos", "quat", "vel", "gyro", "u", "track_ref")
+
+
+_BLOCK = 1 << 16  # rows computed at once
+
+
+def derive_ticks(ticks) -> dict[str, np.ndarray]:
+    """Per tick, what run_data takes from a log: the trunk's yaw and its velocity in the
+    heading frame (float64, computed from the logged float32 values as float64), and the
+    logged float32 position x, y, command and tracking reference as they are. ``ticks``: a
+    batch of decoded ticks (read_log's ``derive``) or a whole log's Ticks; the numbers are the
+    same either way (elementwise, in float64)."""
+
+    def get(name: str) -> np.ndarray:
+        return ticks[name] if isinstance(ticks, np.ndarray) else getattr(ticks, name)
+
+    quat = np.asarray(get("quat"), np.float64)
+    vel = np.asarray(get("vel"), np.float64)
+    gyro = np.asarray(get("gyro"), np.float64)
+    yaw = yaw_from_quat(quat)
+    c, s = np.cos(yaw), np.sin(yaw)
+    w, x, y, z = quat.T
+    v_body = np.empty((len(yaw), 3))
+    v_body[:, 0] = c * vel[:, 0] + s * vel[:, 1]
+    v_body[:, 1] = -s * vel[:, 0] + c * vel[:, 1]
+    # world z of the body angular velocity: third row of R(quat) times the gyro
+    v_body[:, 2] = 2 * (x * z - w * y) * gyro[:, 0] + 2 * (y * z + w * x) * gyro[:, 1]
+    v_body[:, 2] += (1 - 2 * (x * x + y * y)) * gyro[:, 2]
+    return {
+        "yaw": yaw,
+        "v_body": v_body,
+        "xy": np.array(get("pos")[:, :2], np.float32),
+        "u": np.array(get("u"), np.float32),
+        "track_ref": np.array(get("track_ref"), np.float32),
+    }
+
+
+def read_run(path, *, keep_ticks: bool = False):
+    """(LogData, RunData) of the log at ``path``, holding per tick only what the metrics
+    take: ``LogData.ticks`` is empty (``keep_ticks``: it has every TICK_FIELDS field), and
+    ``LogData.derived`` is handed over to the RunData (emptied). LogError for a bad log."""
+    from trotcli.log import read_log
+
+    d = read_log(path, fields=TICK_FIELDS if keep_ticks else ("t",), derive=derive_ticks)
+    rd = run_data(d)
+    if not keep_ticks:  # the RunData has the mission's times: the log's are not needed
+        d.ticks.t = d.ticks.t[:0]
+    return d, rd
 
 
 def status_of(events) -> str:
@@ -40,11 +89,17 @@ def status_of(events) -> str:
 
 
 def run_data(d) -> RunData:
-    """RunData of a log (read whole, or with ``read_log(fields=TICK_FIELDS)``): the
-    mission-time part (t >= 0) of its ticks."""
+    """RunData of a log: the mission-time part (t >= 0) of its ticks. ``d``: a log read
+    whole, with ``read_log(fields=TICK_FIELDS)``, or with ``derive=derive_ticks`` (read_run:
+    its ``derived`` columns are taken, and ``d.derived`` is left empty)."""
     cfg = d.config.get("mission", {})
     t_zero = float(cfg.get("t_zero", 0.0))
     tk = d.ticks
+    if d.derived:
+        cols = d.derived
+    else:  # read whole, or by read_run from a log without a tick
+        cols = derive_ticks(tk if tk.quat is not None else np.zeros(len(tk.t), schemas.TICK.dtype))
+    d.derived = {}  # held by the RunData now, as views of its mission part
     duration = float(cfg.get("duration", 0.0))
     # the mission part: from mission time 0 to its end (after it, a robot is damped down);
     # ticks come in time order, so it is a slice, and every per-tick column below is a view
@@ -55,27 +110,19 @@ def run_data(d) -> RunData:
     else:
         sel = np.flatnonzero((tk.t >= lo) & (tk.t <= hi))
     t = tk.t[sel] - t_zero
-    quat, pos = tk.quat[sel], tk.pos[sel]
-    yaw = yaw_from_quat(quat)
-    c, s = np.cos(yaw), np.sin(yaw)
-    vel = tk.vel[sel]
-    gyro = tk.gyro[sel]
-    w, x, y, z = quat.T
-    v_body = np.empty((len(t), 3))
-    v_body[:, 0] = c * vel[:, 0] + s * vel[:, 1]
-    v_body[:, 1] = -s * vel[:, 0] + c * vel[:, 1]
-    # world z of the body angular velocity: third row of R(quat) times the gyro
-    v_body[:, 2] = 2 * (x * z - w * y) * gyro[:, 0] + 2 * (y * z + w * x) * gyro[:, 1]
-    v_body[:, 2] += (1 - 2 * (x * x + y * y)) * gyro[:, 2]
+    xy = cols["xy"][sel]
     if "tracked_point" in cfg:
         ox, oy = cfg["tracked_point"]
+        yaw = cols["yaw"][sel]
         X = np.empty((len(t), 3))
-        X[:, 0] = pos[:, 0] + c * ox - s * oy
-        X[:, 1] = pos[:, 1] + s * ox + c * oy
+        for lo in range(0, len(t), _BLOCK):  # a block at a time: few temporaries at once
+            b = slice(lo, lo + _BLOCK)
+            c, s = np.cos(yaw[b]), np.sin(yaw[b])
+            X[b, 0] = xy[b, 0].astype(np.float64) + c * ox - s * oy
+            X[b, 1] = xy[b, 1].astype(np.float64) + s * ox + c * oy
         X[:, 2] = yaw
-    else:
-        X = np.full((len(t), 3), np.nan)
-    del c, s, w, x, y, z
+    else:  # a velocity script tracks no point: NaN, without holding a NaN per tick
+        X = np.broadcast_to(np.float64(np.nan), (len(t), 3))
     known = {f.name for f in dataclasses.fields(Segment)}  # a newer log's extra keys aside
     segments = [
         Segment(**{k: (tuple(v) if k in ("u", "u0") and v is not None else v)
@@ -97,11 +144,11 @@ def run_data(d) -> RunData:
                     loop = stats
     return RunData(
         t=t,
-        u=tk.u[sel],
-        v_body=v_body,
+        u=cols["u"][sel],
+        v_body=cols["v_body"][sel],
         X=X,
-        X_ref=tk.track_ref[sel],
-        xy=pos[:, :2],
+        X_ref=cols["track_ref"][sel],
+        xy=xy,
         segments=segments,
         status=status_of(d.events),
         events=events,

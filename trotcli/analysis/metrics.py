@@ -12,7 +12,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from trotcli.analysis.tracking import ErrorStats, tracking_errors
+from trotcli.analysis.tracking import ErrorStats, tracking_stats
 from trotcli.analysis.velocity import segment_results
 from trotcli.mission.velocity import Segment
 
@@ -104,9 +104,7 @@ def velocity_metrics(d: RunData) -> dict:
 
 
 def tracking_metrics(d: RunData) -> dict:
-    errs = tracking_errors(d.t, d.X, d.X_ref)
-    out = {k: _stats_dict(ErrorStats.of(d.t, v)) for k, v in errs.items()}
-    return out
+    return {k: _stats_dict(v) for k, v in tracking_stats(d.t, d.X, d.X_ref).items()}
 
 
 def timing_metrics(d: RunData) -> dict:

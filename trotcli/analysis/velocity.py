@@ -48,7 +48,7 @@ def segment_results(
         else:
             achieved = (np.nan,) * 3
         s = (t >= seg.start) & (t <= seg.end)
-        p = xy[s]
+        p = np.asarray(xy[s], np.float64)  # a log's positions are float32
         dist = float(np.sum(np.hypot(*np.diff(p, axis=0).T))) if len(p) > 1 else 0.0
         out.append(SegmentResult(seg.name, seg.start, seg.duration, seg.u, achieved, (a, b), dist))
     return out

@@ -9,11 +9,11 @@ from pathlib import Path
 import click
 import numpy as np
 
-from trotcli.analysis.fromlog import TICK_FIELDS, run_data
+from trotcli.analysis.fromlog import read_run
 from trotcli.analysis.metrics import SCHEMA, compute
 from trotcli.analysis.report import comparison_table, format_metrics
 from trotcli.cli.common import EXIT_BAD_INPUT
-from trotcli.log import LogError, read_log
+from trotcli.log import LogError
 from trotcli.log.poses import WINDOWS, export_poses
 
 
@@ -21,10 +21,9 @@ def analyze_logs(paths):
     """[(path, LogData, RunData, metrics)] for each log; LogError for a bad one."""
     out = []
     for p in paths:
-        d = read_log(p, fields=TICK_FIELDS)
+        d, rd = read_run(p)  # per tick, only what the metrics take
         for line in d.problems:  # a damaged log is read in part: say what is missing
             click.echo(f"trot: warning: {p}: {line}", err=True)
-        rd = run_data(d)
         out.append((p, d, rd, compute(rd)))
     return out
 

@@ -15,7 +15,9 @@ is one line in ``LogData.problems``.
 from __future__ import annotations
 
 import json
-from collections.abc import Iterable
+import math
+import mmap
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -84,6 +86,8 @@ class Event:
 RECOVERY_NAME = "trot.recovery"  # the metadata record trot recover adds to what it writes
 TICK_FIELDS = tuple(f.name for f in schemas.TICK.fields)
 _BATCH = 4096  # messages decoded at once: large enough for numpy, small enough to hold
+#: What read_log(derive=...) calls with each batch of decoded ticks.
+Derive = Callable[[np.ndarray], dict[str, np.ndarray]]
 
 
 @dataclass
@@ -107,6 +111,8 @@ class LogData:
     #: rebuilt); empty for an intact file. A missing tail is ``truncated``, not a problem.
     problems: list[str] = field(default_factory=list)
     recovery: dict[str, str] = field(default_factory=dict)  # what trot recover recorded
+    #: What ``read_log(derive=...)`` made of the ticks, a column per name, a row per tick.
+    derived: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def corrupt(self) -> bool:
@@ -117,12 +123,20 @@ class LogData:
 class _Columns:
     """Rows of one fixed layout, decoded a batch at a time into per-field parts."""
 
-    def __init__(self, path: Path, layout: FixedLayout, names: Iterable[str]) -> None:
+    def __init__(
+        self,
+        path: Path,
+        layout: FixedLayout,
+        names: Iterable[str],
+        derive: Derive | None = None,
+    ) -> None:
         self.path = path
         self.layout = layout
         self.names = tuple(names)
+        self.derive = derive
         self.pending: list[bytes] = []
-        self.parts: dict[str, list[np.ndarray]] = {n: [] for n in self.names}
+        self.parts: dict[str, _Growing] = {n: _Growing() for n in self.names}
+        self.derived_parts: dict[str, _Growing] = {}
         self.schema: Schema | None = None
         self._cls: type | None = None
         self.bad = 0  # messages that did not decode
@@ -167,7 +181,10 @@ class _Columns:
     def _take(self, rows: np.ndarray, keep: np.ndarray | None) -> None:
         for name in self.names:
             col = rows[name]
-            self.parts[name].append(col.copy() if keep is None else col[keep])
+            self.parts[name].add(col if keep is None else col[keep])
+        if self.derive is not None:
+            for name, col in self.derive(rows if keep is None else rows[keep]).items():
+                self.derived_parts.setdefault(name, _Growing()).add(col)
 
     def _slow(self, data: bytes, rows: np.ndarray, i: int) -> str:
         """Decode one message through protobuf into ``rows[i]``; why not, if it fails."""
@@ -193,31 +210,69 @@ class _Columns:
 
     def column(self, name: str, as_bool: bool = False) -> np.ndarray:
         """One field for the whole file (float fields as float64), its parts released."""
-        parts = self.parts.pop(name)
-        dt, shape = self.layout.dtype.fields[name][0], self.layout.dtype.fields[name][0].shape
-        base = dt.base
+        col = self.parts.pop(name).array(self.layout.dtype.fields[name][0])
         if as_bool:
-            kind = np.dtype(bool)
-        elif base.kind == "f":
-            kind = np.dtype(np.float64)
-        else:
-            kind = base
-        n = sum(len(p) for p in parts)
-        out = np.empty((n, *shape), dtype=kind)
-        at = 0
-        while parts:
-            p = parts.pop(0)
-            out[at : at + len(p)] = p
-            at += len(p)
+            return col.astype(bool)
+        return col.astype(np.float64, copy=False) if col.dtype.kind == "f" else col
+
+    def derived(self) -> dict[str, np.ndarray]:
+        """What ``derive`` made of every batch, a column per name."""
+        out = {name: g.array(None) for name, g in self.derived_parts.items()}
+        self.derived_parts.clear()
         return out
 
 
-def read_log(path: str | Path, *, fields: Iterable[str] | None = None) -> LogData:
+class _Growing:
+    """A column filled a batch at a time, in one array that doubles when full. Joining a
+    list of batches at the end would hold the column twice (batches freed into malloc's heap
+    are not given back to the system); so would a grown array malloc placed in its heap
+    (which it does once it has freed a larger one: its mapping threshold rises). So the
+    arrays are anonymous mappings of their own: the one outgrown is unmapped, and a tail not
+    yet filled was never touched, so it takes no memory. A column costs its own size."""
+
+    def __init__(self) -> None:
+        self.buf: np.ndarray | None = None
+        self.n = 0
+
+    def add(self, part: np.ndarray) -> None:
+        k = len(part)
+        if self.buf is None:
+            self.buf = _mapped(max(k, 1 << 16), part.shape[1:], part.dtype)
+        elif self.n + k > len(self.buf):
+            grown = _mapped(max(2 * len(self.buf), self.n + k), self.buf.shape[1:], self.buf.dtype)
+            grown[: self.n] = self.buf[: self.n]
+            self.buf = grown
+        self.buf[self.n : self.n + k] = part
+        self.n += k
+
+    def array(self, dtype: np.dtype | None) -> np.ndarray:
+        """The filled rows (``dtype``: of an empty column, whose shape no part gave)."""
+        if self.buf is None:
+            assert dtype is not None, "a derived column has a part"
+            return np.empty((0, *dtype.shape), dtype=dtype.base)
+        return self.buf[: self.n]
+
+
+def _mapped(n: int, shape: tuple, dtype: np.dtype) -> np.ndarray:
+    """An (n, *shape) array in an anonymous mapping, unmapped when the array is freed."""
+    count = n * math.prod(shape)
+    buf = mmap.mmap(-1, max(count * dtype.itemsize, 1))
+    return np.frombuffer(buf, dtype=dtype, count=count).reshape(n, *shape)
+
+
+def read_log(
+    path: str | Path, *, fields: Iterable[str] | None = None, derive: Derive | None = None
+) -> LogData:
     """Read a trot log (complete, cut short by a crash, or damaged).
 
     ``fields``: the tick fields to decode (default: all); the others are None in
-    ``LogData.ticks``. Raises :class:`LogError` (one line, naming the file) for a file that is
-    not MCAP or not a trot log. Damage is not an error: it is listed in ``problems``.
+    ``LogData.ticks``. ``derive``: called with each batch of decoded ticks (a structured array
+    with every tick field as logged, float32 but ``t``); the columns it returns are joined into
+    ``LogData.derived``. What it makes of a batch is all that is held of it, so a caller that
+    needs a few numbers per tick does not hold every field of a long log.
+
+    Raises :class:`LogError` (one line, naming the file) for a file that is not MCAP or not a
+    trot log. Damage is not an error: it is listed in ``problems``.
     """
     path = Path(path)
     names = TICK_FIELDS if fields is None else tuple(fields)
@@ -227,7 +282,7 @@ def read_log(path: str | Path, *, fields: Iterable[str] | None = None) -> LogDat
     if "t" not in names:
         names = ("t", *names)
     scanner = Scanner(path)
-    ticks = _Columns(path, schemas.TICK, names)
+    ticks = _Columns(path, schemas.TICK, names, derive)
     steps = _Columns(path, schemas.STEP, [f.name for f in schemas.STEP.fields])
     by_topic = {schemas.TOPIC_TICK: ticks, schemas.TOPIC_STEP: steps}
     sink: dict[int, _Columns | list[RawMessage]] = {}
@@ -358,6 +413,7 @@ def read_log(path: str | Path, *, fields: Iterable[str] | None = None) -> LogDat
         cut_at=cut_at,
         problems=problems,
         recovery=recovery,
+        derived=ticks.derived(),
     )
 
 

@@ -93,7 +93,16 @@ _OPCODES = np.array(sorted(_AFTER_HEADER), dtype=np.uint8)
 # otherwise ask for exabytes. trot writes ~0.3 MB chunks; other writers' default is 1 MiB.
 MAX_CHUNK_BYTES = 1 << 31
 _PIECE = 1 << 20  # decompress in pieces, so memory follows the data, not a size field
-_ERRORS = (McapError, struct.error, zstandard.ZstdError, UnicodeDecodeError, ValueError)
+# What mcap's record parsers raise on garbage; OverflowError: a length field past 2**63 (a
+# flipped top bit), which a read of that many bytes refuses before reading.
+_ERRORS = (
+    McapError,
+    struct.error,
+    zstandard.ZstdError,
+    UnicodeDecodeError,
+    ValueError,
+    OverflowError,
+)
 
 
 class _Bad(Exception):
