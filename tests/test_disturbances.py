@@ -284,7 +284,7 @@ def test_state_latency_returns_the_state_of_n_periods_ago():
 
 
 def test_sensor_noise_has_the_configured_sigma():
-    sigma = {"q": 0.01, "dq": 0.2, "gyro": 0.05, "orientation": 0.02, "velocity": 0.03}
+    sigma = {"q": 0.01, "dq": 0.2, "gyro": 0.05, "orientation": 0.02, "velocity": 0.03, "acc": 0.1}
     cmds = [JointCommand.zero()] * 400
     _, clean = open_loop(robot_with(), cmds)
     _, noisy = open_loop(robot_with({"noise": sigma}), cmds)
@@ -293,6 +293,7 @@ def test_sensor_noise_has_the_configured_sigma():
         ("dq", lambda s: s.dq),
         ("gyro", lambda s: s.gyro),
         ("velocity", lambda s: s.vel),
+        ("acc", lambda s: s.acc),
     ):
         e = np.array([np.subtract(got(a), got(b)) for a, b in zip(noisy, clean, strict=True)])
         assert e.std() == pytest.approx(sigma[key], rel=0.1), key

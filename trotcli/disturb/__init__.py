@@ -51,7 +51,7 @@ def wrap(backend: Any, robot: Robot, seed: int) -> Any:
 
 def _noisy(sim: SimConfig) -> bool:
     n = sim.noise
-    return any((n.q, n.dq, n.gyro, n.orientation, n.velocity, n.gyro_walk, *n.gyro_bias))
+    return any((n.q, n.dq, n.gyro, n.orientation, n.velocity, n.acc, n.gyro_walk, *n.gyro_bias))
 
 
 def active(sim: SimConfig) -> list[str]:

@@ -54,6 +54,7 @@ class Noise:
     velocity: float  # m/s, each axis of the trunk velocity (world frame)
     gyro_bias: tuple[float, float, float]  # rad/s, the gyro's bias at the start (body frame)
     gyro_walk: float  # rad/s/√s, the bias's random walk (0: constant)
+    acc: float = 0.0  # m/s², each accelerometer axis (a default for logs written before it)
 
 
 @dataclass(frozen=True)
@@ -167,7 +168,7 @@ def check_latency(sec: Section | None, lat: Latency | None, rate: float, source:
 
 def parse_noise(sec: Section, base: Noise | None) -> Noise:
     sub = _section(sec, "noise")
-    b = base or Noise(0.0, 0.0, 0.0, 0.0, 0.0, (0.0, 0.0, 0.0), 0.0)
+    b = base or Noise(0.0, 0.0, 0.0, 0.0, 0.0, (0.0, 0.0, 0.0), 0.0, 0.0)
     n = Noise(
         q=sub.number("q", b.q, lo=0.0, hi=0.5, unit="rad"),
         dq=sub.number("dq", b.dq, lo=0.0, hi=20.0, unit="rad/s"),
@@ -176,6 +177,7 @@ def parse_noise(sec: Section, base: Noise | None) -> Noise:
         velocity=sub.number("velocity", b.velocity, lo=0.0, hi=5.0, unit="m/s"),
         gyro_bias=sub.vector("gyro_bias", 3, b.gyro_bias, unit="rad/s", bound=1.0),
         gyro_walk=sub.number("gyro_walk", b.gyro_walk, lo=0.0, hi=1.0, unit="rad/s/√s"),
+        acc=sub.number("acc", b.acc, lo=0.0, hi=50.0, unit="m/s²"),
     )
     sub.done()
     return n

@@ -42,7 +42,8 @@ def describe(sim: dict[str, Any] | None) -> str:
     if n:
         parts.append(
             f"noise q {_g(n['q'])} rad, dq {_g(n['dq'])} rad/s, gyro {_g(n['gyro'])} rad/s, "
-            f"orientation {_g(n['orientation'])} rad, velocity {_g(n['velocity'])} m/s, gyro "
+            f"orientation {_g(n['orientation'])} rad, velocity {_g(n['velocity'])} m/s, acc "
+            f"{_g(n.get('acc', 0.0))} m/s², gyro "
             f"bias ({', '.join(map(_g, n['gyro_bias']))}) rad/s walk {_g(n['gyro_walk'])} "
             "rad/s/√s"
         )

@@ -1,6 +1,7 @@
 """Sensor noise: joint encoders, the IMU (gyro, orientation) and the trunk velocity.
 
-Each sample (one per control tick) gets white Gaussian noise of the configured σ per axis.
+Each sample (one per control tick) gets white Gaussian noise of the configured σ per axis
+(the accelerometer's too).
 The gyro also carries a bias (body frame, rad/s): constant, or a random walk of
 ``gyro_walk`` rad/s/√s. The A1's IMU reports an orientation from an AHRS without a
 magnetometer: gravity keeps its roll and pitch level, but its yaw integrates the gyro, so the
@@ -61,15 +62,19 @@ class SensorNoise(Wrapper):
 
     def _measure(self, s: RobotState) -> RobotState:
         n = self.noise
-        z = self._rng.standard_normal(36).tolist()
+        z = self._rng.standard_normal(39).tolist()
         q = [v + n.q * e for v, e in zip(s.q, z[0:12], strict=True)] if n.q else s.q
         dq = [v + n.dq * e for v, e in zip(s.dq, z[12:24], strict=True)] if n.dq else s.dq
         vel = s.vel
         if n.velocity:
             sv = n.velocity
             vel = (vel[0] + sv * z[24], vel[1] + sv * z[25], vel[2] + sv * z[26])
+        acc = s.acc
+        if n.acc:
+            sa = n.acc
+            acc = (acc[0] + sa * z[36], acc[1] + sa * z[37], acc[2] + sa * z[38])
         if not self._imu:
-            return replace(s, q=q, dq=dq, vel=vel)
+            return replace(s, q=q, dq=dq, vel=vel, acc=acc)
         b = self._bias
         dt = self.period
         # the AHRS's yaw integrates the bias about the world vertical over the last period
@@ -86,5 +91,6 @@ class SensorNoise(Wrapper):
             w = n.gyro_walk * sqrt(dt)
             self._bias = [b[0] + w * z[33], b[1] + w * z[34], b[2] + w * z[35]]
         return replace(
-            s, q=q, dq=dq, vel=vel, gyro=gyro, quat=quat, omega_world=quat_rotate(quat, gyro)
-        )
+            s, q=q, dq=dq, vel=vel, acc=acc, gyro=gyro, quat=quat,
+            omega_world=quat_rotate(quat, gyro),
+        )  # fmt: skip
