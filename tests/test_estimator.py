@@ -117,6 +117,9 @@ def test_stale_frame_changes_nothing_and_update_needs_reset(trot):
     assert first.pos[:2] == (1.0, 2.0)
     assert math.isclose(math.atan2(first.quat[3], first.quat[0]) * 2, 0.5, abs_tol=1e-9)
     assert est.update(s) is first  # the same t again: a robot's stale frame
+    bad = s._replace(t=0.002, acc=(math.nan, 0.0, 9.81))
+    assert est.update(bad) is first and est.rejected == 1  # skipped, not poisoning the state
+    assert all(map(math.isfinite, est.update(s._replace(t=0.004)).pos))
 
 
 def test_robot_file_estimator_block(tmp_path):

@@ -127,6 +127,7 @@ class LinearKalmanFilter:
         self._t_stance = [0.0] * 4
         self._t_pose: float | None = None
         self.trust = [0.0] * 4  # the last update's, per leg (for tests and logs)
+        self.rejected = 0  # updates skipped for a non-finite measurement
         self.estimate: Estimate | None = None
 
     # -- the interface -----------------------------------------------------------------------
@@ -162,6 +163,10 @@ class LinearKalmanFilter:
         t = sensors.t
         dt = t - self._t
         if dt <= 0.0:  # the same measurement again (a robot's stale frame): nothing new
+            return self.estimate
+        sn = sensors
+        if not math.isfinite(sum(sn.q) + sum(sn.dq) + sum(sn.quat) + sum(sn.gyro) + sum(sn.acc)):
+            self.rejected += 1  # one bad frame must not poison the state for good
             return self.estimate
         self._t = t
         self._quat_imu = tuple(sensors.quat)
