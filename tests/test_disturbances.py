@@ -557,7 +557,7 @@ def trot(*args: str):
     )
 
 
-def test_run_and_replay_a_disturbed_mission_exactly_and_the_report_says_which(tmp_path):
+def test_run_and_replay_a_disturbed_mission_exactly_and_analyze_says_which(tmp_path):
     from trotcli.analysis.report import disturbances_line
     from trotcli.log import read_log
 
@@ -574,6 +574,9 @@ def test_run_and_replay_a_disturbed_mission_exactly_and_the_report_says_which(tm
     assert "reproduced exactly" in r.stdout
     line = disturbances_line(read_log(log).config)
     assert line.startswith("disturbances: friction 0.6, payload 1.5 kg at (0, 0, 0.05) m, ")
+    r = trot("analyze", str(log))
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.splitlines()[1] == line  # under the header's first line
     assert disturbances_line({"robot": {"sim": {"friction": 0.8}}}) == ""  # an older log
 
 

@@ -11,7 +11,7 @@ import numpy as np
 
 from trotcli.analysis.fromlog import read_run
 from trotcli.analysis.metrics import SCHEMA, compute
-from trotcli.analysis.report import comparison_table, format_metrics
+from trotcli.analysis.report import comparison_table, disturbances_line, format_metrics
 from trotcli.cli.common import EXIT_BAD_INPUT
 from trotcli.log import LogError
 from trotcli.log.poses import WINDOWS, export_poses
@@ -115,6 +115,8 @@ def analyze_cmd(
                 f"{p}: mission {name}, {d.metadata.get('backend', '?')}, {m['status']}, "
                 f"{m['mission_time']:.1f} s of {rd.duration:.1f} s{trunc}"
             )
+            if line := disturbances_line(d.config):  # the sim: conditions it ran in
+                click.echo(line)
             click.echo("")
             click.echo(format_metrics(m, detail=True))
     if len(results) > 1:
