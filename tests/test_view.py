@@ -271,8 +271,8 @@ def not_trot(run_log, tmp_path_factory) -> Path:
 @pytest.mark.parametrize(
     "make,needle",
     [
-        (lambda d, _: d / "missing.mcap", "no such file"),
-        (lambda d, _: d, "not a file"),
+        (lambda d, _: d / "missing.mcap", "cannot open: No such file or directory"),
+        (lambda d, _: d, "is a directory, not a log file"),
         (lambda d, _: _write(d / "junk.mcap", b"not an mcap file at all"), "not an MCAP file"),
         (lambda d, nt: nt, "not a trot log"),
     ],

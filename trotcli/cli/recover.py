@@ -12,7 +12,8 @@ from trotcli.log import LogError, recover
 
 
 @click.command("recover")
-@click.argument("log", type=click.Path(dir_okay=False, path_type=Path))
+# not click's own checks: the reader answers a missing, special or unreadable file in one line
+@click.argument("log", type=click.Path(path_type=Path))
 @click.option(
     "--out",
     "-o",

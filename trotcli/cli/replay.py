@@ -16,7 +16,8 @@ from trotcli.yamlfile import InputError
 
 
 @click.command("replay")
-@click.argument("log", type=click.Path(dir_okay=False, path_type=Path))
+# not click's own checks: the reader answers a missing, special or unreadable file in one line
+@click.argument("log", type=click.Path(path_type=Path))
 @click.option(
     "--commands",
     is_flag=True,

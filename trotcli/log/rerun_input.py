@@ -28,7 +28,7 @@ from mcap.records import Attachment, Channel, Header, Metadata, Schema
 from trotcli.log import schemas
 from trotcli.log.errors import LogError
 from trotcli.log.mcapfile import McapFile
-from trotcli.log.scan import RawMessage, Scanner
+from trotcli.log.scan import RawMessage, Scanner, open_log
 from trotcli.log.wire import FixedLayout
 
 # What a file must have to be a trot log worth viewing: topic -> schema name.
@@ -83,10 +83,7 @@ def checked_copy(path: str | Path, dst: str | Path) -> CheckedLog:
     is the caller's to remove.
     """
     path, dst = Path(path), Path(dst)
-    if not path.exists():
-        raise LogError(f"{path}: no such file")
-    if not path.is_file():
-        raise LogError(f"{path}: not a file")
+    open_log(path)[0].close()  # a missing, special or unreadable file: as every verb says it
     copier = _Copier(path, dst)
     scanner = Scanner(path)
     records = iter(scanner)

@@ -21,6 +21,8 @@ rebuilt is listed in :attr:`Scanner.damage`.
 
 from __future__ import annotations
 
+import os
+import stat
 import struct
 import zlib
 from collections.abc import Iterator
@@ -105,6 +107,38 @@ _ERRORS = (
 )
 
 
+_KINDS = {
+    stat.S_IFDIR: "a directory",
+    stat.S_IFIFO: "a FIFO",
+    stat.S_IFCHR: "a character device",
+    stat.S_IFBLK: "a block device",
+    stat.S_IFSOCK: "a socket",
+}
+
+
+def open_log(path: str | Path) -> tuple[BinaryIO, int]:
+    """The file at ``path`` open for reading, and its size; LogError (one line) for anything
+    but a readable regular file. Opened without blocking and then checked, so that a FIFO or
+    a device never hangs the reader (opening a FIFO waits for a writer; reading a terminal
+    waits for a line), and what is checked is what is read."""
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_BINARY", 0))
+    except OSError as e:
+        raise LogError(f"{path}: cannot open: {e.strerror or e}") from None
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            kind = _KINDS.get(stat.S_IFMT(st.st_mode), "a special file")
+            raise LogError(f"{path}: is {kind}, not a log file")
+        if hasattr(os, "set_blocking"):
+            os.set_blocking(fd, True)
+        f = os.fdopen(fd, "rb")
+    except BaseException:
+        os.close(fd)
+        raise
+    return f, st.st_size
+
+
 class _Bad(Exception):
     """A record that cannot be used: ``how`` says why, ``messages`` how many it held."""
 
@@ -145,14 +179,10 @@ class Scanner:
         self.damage.append(Damage(*args, **kwargs))
 
     def __iter__(self) -> Iterator[Record]:
-        try:
-            f = open(self.path, "rb")  # noqa: SIM115 - closed in the finally below
-        except OSError as e:
-            raise LogError(f"{self.path}: cannot open: {e.strerror}") from None
+        f, size = open_log(self.path)
         try:
             if f.read(len(MAGIC)) != MAGIC:
                 raise LogError(f"{self.path}: not an MCAP file")
-            size = self.path.stat().st_size
             head = f.read(9)
             opcode, length = _RECORD.unpack(head) if len(head) == 9 else (0, 0)
             header: Header | None = None
