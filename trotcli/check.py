@@ -11,9 +11,8 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from trotcli.analysis.fromlog import run_data
-from trotcli.analysis.metrics import compute, flatten
-from trotcli.log import read_log
+from trotcli.analysis.fromlog import read_run
+from trotcli.analysis.metrics import compute, flatten, why_unmeasured
 from trotcli.log.runlog import log_path, open_run_log
 from trotcli.mission import load_mission
 from trotcli.mission.expect import Expectation
@@ -31,6 +30,7 @@ class CheckResult:
     wall: float  # s
     checks: list[tuple[Expectation, float | None, bool]] = field(default_factory=list)
     error: str = ""
+    unmeasured: dict[str, str] = field(default_factory=dict)  # metric: why it has no value
 
     @property
     def passed(self) -> bool:
@@ -91,9 +91,12 @@ def check_one(path: str, out_dir: str, seed: int = 0, stop: StopFlag | None = No
         )
     finally:
         log.close(res.reason or res.status if res is not None else "crashed")
-    flat = flatten(compute(run_data(read_log(lp))))
+    metrics = compute(read_run(lp)[1])
+    flat = flatten(metrics)
     checks = [(e, flat.get(e.metric), e.check(flat.get(e.metric))) for e in m.expect]
-    return CheckResult(path, m.name, res.status, str(lp), res.wall, checks, res.reason)
+    # a bound on a value nothing measured fails (check(None) is False), saying why
+    why = {e.metric: why_unmeasured(metrics, e.metric) for e in m.expect if e.metric not in flat}
+    return CheckResult(path, m.name, res.status, str(lp), res.wall, checks, res.reason, why)
 
 
 def check_all(
@@ -143,7 +146,7 @@ def junit_xml(results: list[CheckResult]) -> str:
     for r in results:
         cases = [("completes", r.status == "done", f"status {r.status}: {r.error}")]
         for e, value, ok in r.checks:
-            got = "missing" if value is None else f"{value:.6g}"
+            got = r.unmeasured.get(e.metric, "not measured") if value is None else f"{value:.6g}"
             cases.append((e.describe(), ok, f"{e.metric} = {got}, expected {e.describe()}"))
         for label, ok, msg in cases:
             n += 1

@@ -201,3 +201,50 @@ def flatten(m: dict) -> dict[str, float]:
                     if v is not None:
                         flat[f"velocity.{seg['name']}.{axis}.{stat}"] = v
     return flat
+
+
+_POSE_AXES = ("x", "y", "position", "cross", "along", "vx", "vy")  # need the trunk's position
+
+
+def why_unmeasured(m: dict, name: str) -> str:
+    """Why the flat metric ``name`` has no value in ``m`` (compute's dict): what a table says
+    instead of a number, and the reason a bound on it fails. '' if it has a value."""
+    if name in flatten(m):
+        return ""
+    no_pose = not m.get("pose_measured", True)
+    if name.startswith("timing."):
+        return "not measured: a simulated loop keeps no wall-clock timing"
+    if name.startswith("tracking."):
+        axis = name.split(".")[1]
+        if no_pose and axis in _POSE_AXES:
+            return "not measured: no pose source"
+        if "tracking" not in m:
+            return "not measured: no tracked point in the log"
+        return "not measured: no tick with a reference"
+    vel = m.get("velocity")
+    if name == "velocity.drift":
+        if no_pose:
+            return "not measured: no pose source"
+        return "not measured: no held zero command"
+    parts = name.rsplit(".", 2)
+    seg = next((s for s in (vel or {}).get("segments", []) if s["name"] == parts[0][9:]), None)
+    if not name.startswith("velocity.") or len(parts) != 3 or seg is None:
+        return "not measured"
+    axis, stat = parts[1], parts[2]
+    if no_pose and axis in _POSE_AXES:
+        return "not measured: no pose source"
+    if seg["window"] is None:
+        end = seg["start"] + seg["duration"]
+        if m["status"] != "done" and m["mission_time"] < end:
+            return f"not measured: the run ended at t = {m['mission_time']:.1f} s, before its end"
+        return "not measured: no steady window (the ramp fills the segment)"
+    if stat == "rise_time":
+        if seg[axis]["commanded"] == _previous(vel["segments"], seg, axis):
+            return "not measured: the command does not change"
+        return "not measured: never reached 90 % of the change"
+    return "not measured"
+
+
+def _previous(segments: list[dict], seg: dict, axis: str) -> float:
+    i = segments.index(seg)
+    return segments[i - 1][axis]["commanded"] if i else 0.0

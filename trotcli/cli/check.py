@@ -89,7 +89,7 @@ def _report(results, out: Path, junit: Path | None, stop) -> None:
             [r.name, "completes", r.status, "done", "PASS" if r.status == "done" else "FAIL"]
         )
         for e, value, ok in r.checks:
-            got = "missing" if value is None else f"{value:.4g}"
+            got = r.unmeasured.get(e.metric, "not measured") if value is None else f"{value:.4g}"
             bound = e.describe().replace(e.metric, "x")
             rows.append([r.name, e.metric, got, bound, "PASS" if ok else "FAIL"])
     click.echo(format_table(["mission", "check", "value", "expected", "result"], rows))
