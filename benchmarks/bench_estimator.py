@@ -9,10 +9,11 @@
    simulator gives them ("exact"), and with what a real A1 adds ("A1-like": white noise per
    500 Hz sample of 0.001 rad on q, 0.1 rad/s on q̇, 0.01 rad/s on the gyro, 0.2 m/s² on the
    accelerometer, plus a 0.05 m/s² accelerometer bias; assumed values).
-3. Yaw: the lemniscate with a 0.005 rad/s gyro bias, without and with motion capture
-   (100 Hz, 1 mm noise, a 0.5 s gap at 45 s).
-4. Closed loop: the lemniscate run with the controller fed the estimate (sensors exact),
-   tracking error measured against the truth.
+3. Yaw: the lemniscate with a gyro bias of 0.0005 and 0.005 rad/s, and the latter with
+   motion capture (100 Hz, 1 mm noise; then with a 0.5 s gap at 45 s).
+4. Closed loop: the lemniscate run with the controller fed the estimate (sensors exact, then
+   with the simulator's sensor noise, then with a gyro bias too), tracking error measured
+   against the truth.
 
 Not a test: the cost numbers come from a shared, noisy machine; read them side by side.
 """
@@ -38,6 +39,8 @@ from trotcli.runner import make_commander, mission_t_zero, run
 ROOT = Path(__file__).resolve().parents[1]
 MISSIONS = ("forward-0.5", "forward-1.0", "turn-1.0", "sideways-0.2", "lemniscate")
 A1_NOISE = {"q": 0.001, "dq": 0.1, "gyro": 0.01, "acc": 0.2, "acc_bias": 0.05}
+# the same through the simulator's sim: noise (trotcli.disturb), which has no accelerometer bias
+SIM_NOISE = {"noise.q": 0.001, "noise.dq": 0.1, "noise.gyro": 0.01, "noise.acc": 0.2}
 
 
 def update_cost_us(rec, make, n: int) -> list[float]:
@@ -83,11 +86,15 @@ def closed_loop(mission) -> tuple[float, float, float, float]:
 
     class Recorder(EstimatedBackend):
         def _estimated(self, s, e):
-            truths.append(s)
+            truths.append(sim.state())  # the simulator's own, under any sensor noise
             return super()._estimated(s, e)
 
     truths = []
-    be = Recorder(make_sim("pybullet", mission.robot), LinearKalmanFilter(mission.robot))
+    inner = make_sim("pybullet", mission.robot)  # with the mission's disturbances
+    sim = inner
+    while hasattr(sim, "inner"):
+        sim = sim.inner
+    be = Recorder(inner, LinearKalmanFilter(mission.robot))
     try:
         res = run(mission, be)
     finally:
@@ -148,28 +155,39 @@ def main() -> None:
 
     if "lemniscate" in recs:
         rec, robot = recs["lemniscate"], robots["lemniscate"].robot
-        print("\n3. yaw: lemniscate with a 0.005 rad/s gyro bias (A1-like sensors)")
-        for label, mocap in (
-            ("no mocap", None),
-            ("mocap 100 Hz", Mocap(100.0, None, 0.001)),
-            ("mocap, 0.5 s gap", Mocap(100.0, (45.0, 45.5), 0.001)),
+        print("\n3. yaw: lemniscate with a gyro bias about the vertical (A1-like sensors)")
+        for label, bias, mocap in (
+            ("0.0005 rad/s", 0.0005, None),
+            ("0.005 rad/s", 0.005, None),
+            ("0.005, mocap 100 Hz", 0.005, Mocap(100.0, None, 0.001)),
+            ("0.005, mocap, gap", 0.005, Mocap(100.0, (45.0, 45.5), 0.001)),
         ):
             e = evaluate(
-                rec, lambda: LinearKalmanFilter(robot), gyro_bias=0.005, noise=A1_NOISE, mocap=mocap
+                rec, lambda: LinearKalmanFilter(robot), gyro_bias=bias, noise=A1_NOISE, mocap=mocap
             )
             print(
-                f"   {label:18s} yaw error at the end {e.yaw_final:.4f} rad, position error "
+                f"   {label:20s} yaw error at the end {e.yaw_final:.4f} rad, position error "
                 f"max {e.pos_max:.4f} m, final {e.pos_final:.4f} m "
                 f"({100 * e.pos_final / e.distance:.2f} % of {e.distance:.1f} m), "
                 f"vel RMS {e.vel_rms:.4f} m/s"
             )
         if a.engine == "pybullet":
-            ex, ey, eyaw, est = closed_loop(robots["lemniscate"])
-            print(
-                "\n4. lemniscate, controller fed the estimate (exact sensors), against the truth:"
-                f" max |x| {ex:.4f} m, |y| {ey:.4f} m, |yaw| {eyaw:.4f} rad; "
-                f"estimate off the truth by at most {est:.4f} m"
-            )
+            print("\n4. lemniscate, controller fed the estimate, tracking against the truth")
+            path = ROOT / "missions" / "lemniscate.yaml"
+            for label, over in (
+                ("exact sensors", None),
+                ("sim noise (A1-like, no acc bias)", SIM_NOISE),
+                (
+                    "sim noise + gyro bias 0.0005 rad/s",
+                    {**SIM_NOISE, "noise.gyro_bias": [0, 0, 5e-4]},
+                ),
+            ):
+                m = load_mission(path, engine="pybullet", sim_overrides=over)
+                ex, ey, eyaw, est = closed_loop(m)
+                print(
+                    f"   {label:36s} max |x| {ex:.4f} m, |y| {ey:.4f} m, |yaw| {eyaw:.4f} rad; "
+                    f"estimate off the truth by at most {est:.4f} m"
+                )
 
 
 if __name__ == "__main__":
