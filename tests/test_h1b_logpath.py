@@ -23,10 +23,10 @@ VERBS = {
     "recover": lambda log, tmp: ["recover", str(log), "-o", str(tmp / "rec.mcap")],
     "view": lambda log, tmp: ["view", str(log), "--export", str(tmp / "v.rrd")],
 }
-MISSION = """kind: velocity
-segments:
-  - {name: settle, duration: 0.5}
-  - {name: go, duration: 1.0, vx: 0.2, ramp: 0.4}
+MISSION = """kind: curve
+curve: {type: line, start: [0, 0], end: [0.3, 0.1], speed: 0.2}
+yaw: tangent
+soft_start: 1.5
 """
 
 
@@ -145,3 +145,34 @@ def test_a_length_past_2_63_is_reported_damage_not_a_traceback(verb, overflowing
     assert r.exit_code == (0 if verb == "analyze" else 1), (r.stdout, r.stderr)
     warnings = [x for x in r.stderr.splitlines() if x.startswith("trot: warning: ")]
     assert any("unreadable chunk header" in x for x in warnings), r.stderr
+
+
+OUTPUTS = {
+    "analyze --json": lambda log, out: ["analyze", str(log), "--json", str(out)],
+    "analyze --plot": lambda log, out: ["analyze", str(log), "--plot", str(out)],
+    "analyze --evo": lambda log, out: ["analyze", str(log), "--evo", str(out)],
+    "recover -o": lambda log, out: ["recover", str(log), "-o", str(out)],
+    "view --export": lambda log, out: ["view", str(log), "--export", str(out)],
+}
+
+
+@pytest.mark.parametrize("where", ["directory", "below-a-file"])
+@pytest.mark.parametrize("output", list(OUTPUTS))
+def test_an_output_that_cannot_be_written_is_one_line_exit_2(
+    output, where, overflowing_log, tmp_path
+):
+    log = overflowing_log.with_name(next(overflowing_log.parent.glob("2*.mcap")).name)
+    if where == "directory":
+        out = tmp_path / "out.rrd"
+        out.mkdir()
+        why = "is a directory"
+    else:
+        (tmp_path / "plain").write_text("a file, not a folder\n")
+        out = tmp_path / "plain" / "out.rrd"
+        why = "no such directory" if output == "view --export" else "cannot write: "
+    r = invoke(OUTPUTS[output](log, out))
+    assert r.exception is None or isinstance(r.exception, SystemExit), repr(r.exception)
+    assert r.exit_code == 2, (r.stdout, r.stderr)
+    errors = [x for x in r.stderr.splitlines() if x.startswith("trot: error: ")]
+    assert len(errors) == 1 and errors[0].startswith(f"trot: error: {out}: "), r.stderr
+    assert why in errors[0] and "Usage:" not in r.output

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
+from collections.abc import Iterator
 from pathlib import Path
+from typing import NoReturn
 
 import click
 import numpy as np
@@ -57,19 +60,19 @@ def json_document(results) -> dict:
 @click.option(
     "--json",
     "json_out",
-    type=click.Path(dir_okay=False, path_type=Path),
+    type=click.Path(path_type=Path),
     help="Write all metrics as JSON (schema trot.analysis/1, docs/analysis-json.md).",
 )
 @click.option(
     "--plot",
     "plot_out",
-    type=click.Path(dir_okay=False, path_type=Path),
+    type=click.Path(path_type=Path),
     help="Write a PNG: top view, tracking errors, command vs measured velocity.",
 )
 @click.option(
     "--evo",
     "evo_out",
-    type=click.Path(dir_okay=False, path_type=Path),
+    type=click.Path(path_type=Path),
     help="Write the first log's /pose/reference and /pose/actual to an MCAP file evo reads: "
     "evo_ape mcap FILE /pose/reference /pose/actual.",
 )
@@ -93,11 +96,13 @@ def analyze_cmd(
     One log: its full report. Several: one comparison table, a row per log. Reads logs
     cut short by a crash too (marked truncated). Never prompts.
     """
+    for out in (json_out, plot_out, evo_out):
+        if out is not None and out.is_dir():  # before minutes of reading, not after
+            _fail(f"{out}: is a directory, not a file to write")
     try:
         results = analyze_logs(logs)
     except LogError as exc:
-        click.echo(f"trot: error: {exc}", err=True)
-        raise SystemExit(EXIT_BAD_INPUT) from None
+        _fail(str(exc))
     for p, d, rd, m in results:
         if len(results) == 1:
             name = d.metadata.get("mission", d.mission_name)
@@ -122,21 +127,23 @@ def analyze_cmd(
     if len(results) > 1:
         click.echo(comparison_table([(p.name, m) for p, _, _, m in results]))
     if json_out is not None:
-        json_out.write_text(
-            json.dumps(json_document(results), indent=2, allow_nan=False, default=_plain)
-        )
+        text = json.dumps(json_document(results), indent=2, allow_nan=False, default=_plain)
+        with _writing(json_out):
+            json_out.parent.mkdir(parents=True, exist_ok=True)
+            json_out.write_text(text)
         click.echo(f"json: {json_out}")
     if plot_out is not None:
         from trotcli.analysis.plot import plot_runs
 
-        plot_runs([(p.stem, rd) for p, _, rd, _ in results], plot_out)
+        with _writing(plot_out):
+            plot_runs([(p.stem, rd) for p, _, rd, _ in results], plot_out)
         click.echo(f"plot: {plot_out}")
     if evo_out is not None:
         try:
-            counts = export_poses(logs[0], evo_out, window=evo_window)
+            with _writing(evo_out):
+                counts = export_poses(logs[0], evo_out, window=evo_window)
         except LogError as exc:
-            click.echo(f"trot: error: {exc}", err=True)
-            raise SystemExit(EXIT_BAD_INPUT) from None
+            _fail(str(exc))
         what = "mission time 0 to the end" if evo_window == "mission" else "the whole log"
         n = set(counts.values())
         written = (
@@ -145,6 +152,21 @@ def analyze_cmd(
             else ", ".join(f"{k} {topic}" for topic, k in counts.items()) + " poses"
         )
         click.echo(f"evo: {evo_out} ({written}, {what})")
+
+
+def _fail(message: str) -> NoReturn:
+    click.echo(f"trot: error: {message}", err=True)
+    raise SystemExit(EXIT_BAD_INPUT)
+
+
+@contextlib.contextmanager
+def _writing(path: Path) -> Iterator[None]:
+    """An output that cannot be written (no room, no such folder, a file where a folder
+    should be) is one line naming it, not a traceback."""
+    try:
+        yield
+    except OSError as e:
+        _fail(f"{path}: cannot write: {e.strerror or e}")
 
 
 def _plain(x):

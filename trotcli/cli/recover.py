@@ -17,7 +17,7 @@ from trotcli.log import LogError, recover
 @click.option(
     "--out",
     "-o",
-    type=click.Path(dir_okay=False, path_type=Path),
+    type=click.Path(path_type=Path),
     help="Where to write [default: LOG with -recovered before .mcap].",
 )
 def recover_cmd(log: Path, out: Path | None) -> None:
@@ -29,6 +29,9 @@ def recover_cmd(log: Path, out: Path | None) -> None:
     damaged; 1: the source was damaged and what is listed was lost; 2: LOG is unusable.
     """
     out = out or log.with_name(log.stem + "-recovered.mcap")
+    if out.is_dir():
+        click.echo(f"trot: error: {out}: is a directory, not a file to write", err=True)
+        raise SystemExit(EXIT_BAD_INPUT)
     try:
         r = recover(log, out)
     except LogError as exc:

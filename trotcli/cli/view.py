@@ -19,7 +19,7 @@ FLUSH_TIMEOUT = 120.0  # s: a viewer that stops reading must not hang `trot view
 @click.option(
     "--export",
     "export",
-    type=click.Path(dir_okay=False, path_type=Path),
+    type=click.Path(path_type=Path),
     metavar="FILE.rrd",
     help="Write one .rrd file with the data and the layout instead; `rerun FILE.rrd` opens it.",
 )
@@ -45,6 +45,8 @@ def view_cmd(log: Path, export: Path | None, url: str | None) -> None:
 
     try:
         if export is not None:
+            if export.is_dir():
+                raise ValueError(f"{export}: is a directory, not a file to write")
             viewer.check_export(export)
         # The log is read and checked (a bad one reported) before anything else is tried.
         with viewer.checked_log(log) as checked:
