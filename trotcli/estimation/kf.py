@@ -106,12 +106,13 @@ class LinearKalmanFilter:
             c[1, 8 + i, 2 + i] = 1.0
         self._C = c
         self._Ct = np.ascontiguousarray(c.transpose(0, 2, 1))
-        self._Cxy_t = self._Ct[0]
-        self._Cz_t = self._Ct[1]
+        self._G3 = [0, 0, 1]  # each axis's group
+        self._Ct3 = np.ascontiguousarray(self._Ct[self._G3])  # (3, 6, 12)
         sf = cfg.swing_factor - 1.0
         self._sf = sf
         self._rv = (cfg.foot_position**2, cfg.foot_velocity**2, cfg.foot_height**2)
         self._X = np.zeros((3, 6))
+        self._X3 = self._X[:, None, :]  # a view: the state as three 1x6 rows
         self._P = np.zeros((2, 6, 6))
         self._Pd = self._P.reshape(2, 36)[:, ::7]  # views of the diagonals
         self._PCt = np.zeros((2, 6, 12))
@@ -230,18 +231,22 @@ class LinearKalmanFilter:
             for j in range(4, 8):
                 yx[j] = yy[j] = yz[j] = 0.0
                 rxy[j] = rz[j] = rest
+        off = [i for i in range(4) if trust[i] == 0.0]
+        if off:  # before the measurement: the feet off the ground are where the legs put them
+            for k in range(3):
+                row = xs[k]
+                for i in off:
+                    row[2 + i] = row[0] + feet[i][k]
+            self._untether(off, rp)
         X[:] = xs
-        Y = np.array((yx, yy, yz))
         PCt = np.matmul(P, self._Ct, out=self._PCt)  # (2, 6, 12)
         np.matmul(self._C, PCt, out=self._S)
         self._Sd += (rxy, rz)
         KT = np.linalg.solve(self._S, PCt.transpose(0, 2, 1))  # K^T = S^-1 C P, (2, 12, 6)
-        X[0:2] += (Y[0:2] - X[0:2] @ self._Cxy_t) @ KT[0]
-        X[2] += (Y[2] - X[2] @ self._Cz_t) @ KT[1]
+        # all three axes at once, each row against its group's C and K (x, y: 0; z: 1)
+        E = np.array((yx, yy, yz))[:, None, :] - np.matmul(self._X3, self._Ct3)
+        X += np.matmul(E, KT[self._G3])[:, 0, :]
         P -= PCt @ KT
-        off = [i for i in range(4) if trust[i] == 0.0]
-        if off:
-            self._untether(off, feet, rp)
         self._n += 1
         if self._n % 64 == 0:  # rounding makes P drift from symmetric, slowly: fold it back
             P += P.transpose(0, 2, 1)
@@ -345,13 +350,13 @@ class LinearKalmanFilter:
         self._feet_b = feet_b
         return feet, vlegs, rolls
 
-    def _untether(self, legs: list[int], feet, var: float) -> None:
+    def _untether(self, legs: list[int], var: float) -> None:
         """A foot off the ground carries no information: its state is where the leg puts it,
-        f_i = p + R·r_i (covariance: p's, plus the kinematics' own), so it lands where the foot
-        really is instead of lagging behind it (which drags the trunk back at every step)."""
-        X, P = self._X, self._P
+        f_i = p + R·r_i (the caller sets the mean; the covariance is p's plus the kinematics'
+        own), so it lands where the foot really is instead of lagging behind it (which drags
+        the trunk back at every step)."""
+        P = self._P
         js = [2 + i for i in legs]
-        X[:, js] = X[:, 0:1] + np.array([feet[i] for i in legs]).T
         P[:, js, :] = P[:, 0:1, :]
         P[:, :, js] = P[:, :, 0:1]
         self._Pd[:, js] = self._Pd[:, 0:1] + var
@@ -408,10 +413,11 @@ class LinearKalmanFilter:
                 R[3] * wx + R[4] * wy + R[5] * wz,
                 R[6] * wx + R[7] * wy + R[8] * wz,
             )
-        pxy, vxy = math.sqrt(max(P[0, 0, 0], 0.0)), math.sqrt(max(P[0, 1, 1], 0.0))
-        pz, vz = math.sqrt(max(P[1, 0, 0], 0.0)), math.sqrt(max(P[1, 1, 1], 0.0))
-        p = X[:, 0].tolist()
-        v = X[:, 1].tolist()
+        (pxy, vxy), (pz, vz) = (
+            (math.sqrt(max(a, 0.0)), math.sqrt(max(b, 0.0)))
+            for a, b in P[:, :2, :2].diagonal(0, 1, 2).tolist()
+        )
+        p, v = X[:, 0:2].T.tolist()
         return Estimate(
             t, (p[0], p[1], p[2]), (v[0], v[1], v[2]), quat, omega, (pxy, pxy, pz), (vxy, vxy, vz)
         )
