@@ -16,8 +16,7 @@ from trotcli.analysis.metrics import compute, flatten, why_unmeasured
 from trotcli.log.runlog import log_path, open_run_log
 from trotcli.mission import load_mission
 from trotcli.mission.expect import Expectation
-from trotcli.runner import StopFlag, mission_t_zero, stop_on_signals
-from trotcli.simulate import simulate
+from trotcli.runner import StopFlag, mission_t_zero, run, stop_on_signals
 from trotcli.yamlfile import InputError
 
 
@@ -67,30 +66,50 @@ def _worker_init(shared) -> None:
     stop_on_signals(_worker_stop)
 
 
-def check_one(path: str, out_dir: str, seed: int = 0, stop: StopFlag | None = None) -> CheckResult:
-    """Run one mission headless with a log, then compare the log's metrics with expect:.
+def check_one(
+    path: str,
+    out_dir: str,
+    seed: int = 0,
+    stop: StopFlag | None = None,
+    engine: str = "pybullet",
+) -> CheckResult:
+    """Run one mission headless on ``engine`` with a log, then compare the log's metrics with
+    expect:.
 
     A set ``stop`` (a signal) ends the mission the way `trot run` ends it, its log finished;
     one not yet begun is not run."""
+    from trotcli.backends import BACKEND_OF, make_sim, model_info
+
     if stop is None:  # (not `or`: a StopFlag not yet set is falsy)
         stop = _worker_stop if _worker_stop is not None else StopFlag()
-    m = load_mission(path)
+    m = load_mission(path, engine=engine)
     if stop:
         return CheckResult(path, m.name, "aborted", "", 0.0, error=f"not run: {stop.reason}")
+    try:  # the engine first: the log records its model
+        be = make_sim(engine, m.robot, seed=seed)
+    except Exception as exc:  # it cannot start, or model what the mission asks: a failed check
+        return CheckResult(path, m.name, "error", "", 0.0, error=f"{type(exc).__name__}: {exc}")
     try:
         lp = log_path(Path(out_dir), m.name)
-        log = open_run_log(lp, m, t_zero=mission_t_zero(m), backend="sim", seed=seed, check="1")
+        log = open_run_log(
+            lp, m, t_zero=mission_t_zero(m), backend=BACKEND_OF[engine], seed=seed,
+            model=model_info(be), check="1",
+        )  # fmt: skip
     except (OSError, InputError) as exc:  # the folder filled up or went away since the check
+        be.close()
         return CheckResult(path, m.name, "error", "", 0.0, error=f"cannot create the log: {exc}")
     res = None
     try:
-        res = simulate(m, seed=seed, log=log, stop=stop)
+        res = run(m, be, log=log, stop=stop)
     except Exception as exc:  # a crash is a failed check, reported, not a dead worker
         return CheckResult(
             path, m.name, "error", str(lp), 0.0, error=f"{type(exc).__name__}: {exc}"
         )
     finally:
-        log.close(res.reason or res.status if res is not None else "crashed")
+        try:
+            be.close()
+        finally:
+            log.close(res.reason or res.status if res is not None else "crashed")
     metrics = compute(read_run(lp)[1])
     flat = flatten(metrics)
     checks = [(e, flat.get(e.metric), e.check(flat.get(e.metric))) for e in m.expect]
@@ -106,6 +125,7 @@ def check_all(
     seed: int = 0,
     on_result=None,
     stop: SharedStop | None = None,
+    engine: str = "pybullet",
 ) -> list[CheckResult]:
     """Check every mission, in ``jobs`` processes; results in the order of ``paths``.
 
@@ -116,7 +136,7 @@ def check_all(
     if jobs <= 1:
         results = []
         for p in paths:
-            r = check_one(p, str(out_dir), seed, stop)
+            r = check_one(p, str(out_dir), seed, stop, engine)
             if on_result:
                 on_result(r)
             results.append(r)
@@ -124,7 +144,7 @@ def check_all(
     with ProcessPoolExecutor(
         max_workers=jobs, initializer=_worker_init, initargs=(stop.shared,)
     ) as pool:
-        futures = [pool.submit(check_one, p, str(out_dir), seed) for p in paths]
+        futures = [pool.submit(check_one, p, str(out_dir), seed, None, engine) for p in paths]
         results = []
         for f in futures:
             r = f.result()

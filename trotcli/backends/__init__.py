@@ -17,6 +17,10 @@ _ENGINES = {
     "mujoco": ("trotcli.backends.mujoco_sim", "MujocoBackend"),
 }
 SIM_ENGINES = tuple(_ENGINES)
+#: ``--backend`` value of each simulator (``trot run``, ``check``): PyBullet is ``sim``, as
+#: before there were two; a log's ``backend`` metadata is one of these (or ``udp``)
+BACKEND_OF = {"pybullet": "sim", "mujoco": "mujoco"}
+ENGINE_OF = {b: e for e, b in BACKEND_OF.items()}
 
 
 class UnknownEngine(ValueError):
@@ -83,3 +87,11 @@ def simulation_only(robot: Robot) -> str:
         f"sim.{keys[0]}: disturbances are simulation-only ({', '.join('sim.' + k for k in keys)}"
         " set); remove them to run on the robot"
     )
+
+
+def model_info(backend) -> dict:
+    """What the log records of a backend's model (its engine's version, time step, joint
+    and contact parameters): the backend's ``model_info()``, through any disturbance
+    wrapper; ``{"engine": ""}`` for a robot."""
+    info = getattr(backend, "model_info", None)
+    return info() if callable(info) else {"engine": getattr(backend, "engine", "")}

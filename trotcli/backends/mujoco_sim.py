@@ -350,8 +350,15 @@ class MujocoBackend:
         return {"physics_steps": self._k}
 
     def model_info(self) -> dict:
-        """The compiled model's parameters, for the log's config."""
+        """The compiled model's parameters, for the log's config (read back from the model,
+        not the robot file: what MuJoCo simulated)."""
         m = self.m
+        dof = slice(6, 18)  # the legs' joints, Unitree's order (checked in __init__)
+        foot = next(iter(self._feet))  # every foot is built alike (build_spec)
+
+        def per_kind(values) -> dict[str, float]:  # hip, thigh, calf of the first leg
+            return {jn: float(values[k]) for k, jn in enumerate(JOINT_NAMES)}
+
         return {
             "engine": "mujoco",
             "mujoco_version": mujoco.__version__,
@@ -361,6 +368,19 @@ class MujocoBackend:
             "integrator": "euler",
             "cone": "pyramidal",
             "iterations": int(m.opt.iterations),
+            "armature": per_kind(m.dof_armature[dof]),
+            "damping": per_kind(m.dof_damping[dof]),
+            "frictionloss": per_kind(m.dof_frictionloss[dof]),
+            "torque_limit": float(m.actuator_forcerange[0, 1]),
+            "foot": {
+                "radius": float(m.geom_size[foot, 0]),
+                "condim": int(m.geom_condim[foot]),
+                "friction": [float(self.m.geom_friction[g, 0]) for g in self._feet],
+                "torsional": float(m.geom_friction[foot, 1]),
+                "rolling": float(m.geom_friction[foot, 2]),
+                "solref": m.geom_solref[foot].tolist(),
+                "solimp": m.geom_solimp[foot].tolist(),
+            },
         }
 
     def close(self) -> None:

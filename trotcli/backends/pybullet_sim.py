@@ -117,6 +117,7 @@ class PyBulletBackend:
         p.setJointMotorControlArray(
             self.body, all_j, pybullet.VELOCITY_CONTROL, forces=[0] * len(all_j)
         )
+        self.joints_all = all_j
         self._com = p.getDynamicsInfo(self.body, -1)[3]  # trunk CoM from the trunk origin
         self._cid = p._client
         self.t = 0.0
@@ -289,6 +290,25 @@ class PyBulletBackend:
 
     def stats(self) -> dict:
         return {"physics_steps": self._k}
+
+    def model_info(self) -> dict:
+        """The engine's parameters, for the log's config (the model is the URDF as PyBullet
+        loads it: no armature, damping or joint friction)."""
+        p = self.p
+        params = p.getPhysicsEngineParameters()
+        return {
+            "engine": "pybullet",
+            "pybullet_api": int(pybullet.getAPIVersion()),
+            "timestep": float(params["fixedTimeStep"]),
+            "solver_iterations": int(params["numSolverIterations"]),
+            "substeps": int(params["numSubSteps"]),
+            "gravity": float(params["gravityAccelerationZ"]),
+            "mass": sum(float(p.getDynamicsInfo(self.body, j)[0]) for j in [-1, *self.joints_all]),
+            "foot_friction": [float(p.getDynamicsInfo(self.body, t)[1]) for t in self.toes],
+            "armature": None,  # none modelled: the reason for its controller_overrides
+            "damping": None,
+            "frictionloss": None,
+        }
 
     def foot_forces(self) -> list[float]:
         """Normal force (N) of the plane on each foot, legs in Unitree's order (the emulator's

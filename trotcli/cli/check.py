@@ -7,9 +7,10 @@ from pathlib import Path
 import click
 
 from trotcli.analysis.report import format_table
+from trotcli.backends import ENGINE_OF
 from trotcli.check import SharedStop, check_all, default_out, junit_xml
 from trotcli.cli.common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
-from trotcli.cli.run import END_MARGIN
+from trotcli.cli.run import END_MARGIN, backend_choice
 from trotcli.log.runlog import OutDirError, check_out_dir, log_bytes_needed
 from trotcli.mission import load_mission
 from trotcli.runner import (
@@ -43,8 +44,20 @@ from trotcli.yamlfile import InputError
     help="Folder for the logs (kept as artefacts) [default: logs/check-TIME].",
 )
 @click.option("--seed", type=int, default=0, show_default=True)
+@click.option(
+    "--backend",
+    callback=backend_choice(("sim", "mujoco")),
+    default="sim",
+    show_default=True,
+    help="The simulator: sim = PyBullet, mujoco = MuJoCo (each with its engine's gains).",
+)
 def check_cmd(
-    missions: tuple[Path, ...], junit: Path | None, jobs: int, out: Path | None, seed: int
+    missions: tuple[Path, ...],
+    junit: Path | None,
+    jobs: int,
+    out: Path | None,
+    seed: int,
+    backend: str,
 ) -> None:
     """Run MISSIONS on the simulator and compare their metrics with their `expect:` blocks.
 
@@ -54,8 +67,9 @@ def check_cmd(
     stop = SharedStop()
     # before anything opens, then for the rest of the process (trotcli.runner.stop_on_signals)
     previous = stop_on_signals(stop)
+    engine = ENGINE_OF[backend]
     try:
-        out = _prepare(missions, out)
+        out = _prepare(missions, out, engine)
         if junit is not None:  # found out now, not after every mission has run
             try:
                 check_out_dir(junit.parent, option="--junit")
@@ -75,7 +89,9 @@ def check_cmd(
         )
 
     try:
-        results = check_all([str(p) for p in missions], out, jobs, seed, on_result=show, stop=stop)
+        results = check_all(
+            [str(p) for p in missions], out, jobs, seed, on_result=show, stop=stop, engine=engine
+        )
         _report(results, out, junit, stop)
     finally:
         ignore_signals_while_exiting()
@@ -104,13 +120,13 @@ def _report(results, out: Path, junit: Path | None, stop) -> None:
     raise SystemExit(EXIT_OK if passed == len(results) and not stop else EXIT_FAILED)
 
 
-def _prepare(missions: tuple[Path, ...], out: Path | None) -> Path:
+def _prepare(missions: tuple[Path, ...], out: Path | None, engine: str) -> Path:
     """Every mission loaded and the folder checked (room for every log) before any runs."""
     bad = 0
     need = 0
     for p in missions:
         try:
-            m = load_mission(p)
+            m = load_mission(p, engine=engine)
         except InputError as exc:
             click.echo(f"trot: error: {exc}", err=True)
             bad += 1

@@ -10,6 +10,7 @@ from pathlib import Path
 import click
 
 from trotcli.analysis.summary import format_run_summary
+from trotcli.backends import ENGINE_OF, model_info
 from trotcli.cli.common import EXIT_BAD_INPUT, EXIT_FAILED, Progress
 from trotcli.log.runlog import (
     OutDirError,
@@ -58,16 +59,40 @@ def _pose_source(spec: str, sender: str | None, robot):
     )
 
 
+BACKENDS = ("sim", "mujoco", "udp")
+
+
+def backend_choice(choices: tuple[str, ...]):
+    """A ``--backend`` option's callback: an unknown name is one line, exit 2 (click's
+    Choice says it in three)."""
+
+    def check(ctx: click.Context, param: click.Parameter, value: str) -> str:
+        if value not in choices:
+            click.echo(
+                f"trot: error: --backend {value}: unknown backend (choose from "
+                f"{', '.join(choices)})",
+                err=True,
+            )
+            raise SystemExit(EXIT_BAD_INPUT)
+        return value
+
+    return check
+
+
 @click.command("run")
 @click.argument("mission", type=click.Path(path_type=Path))
 @click.option(
     "--backend",
-    type=click.Choice(["sim", "udp"]),
     default="sim",
     show_default=True,
-    help="sim = PyBullet (embedded); udp = a Unitree A1 over its low-level protocol.",
+    callback=backend_choice(BACKENDS),
+    help="sim = PyBullet (embedded); mujoco = MuJoCo (embedded); udp = a Unitree A1 over its "
+    "low-level protocol. Each simulator runs with its engine's gains (README 'MuJoCo'); udp "
+    "with the robot file's.",
 )
-@click.option("--gui", is_flag=True, help="sim: open the PyBullet window (implies --realtime).")
+@click.option(
+    "--gui", is_flag=True, help="sim, mujoco: open the engine's window (implies --realtime)."
+)
 @click.option("--realtime", is_flag=True, help="sim: pace the simulation to the wall clock.")
 @click.option(
     "--seed", type=int, default=0, show_default=True, help="sim: seed for the initial-pose jitter."
@@ -160,7 +185,8 @@ def run_cmd(
     # back only if the verb ends before it has opened anything (bad input, say).
     previous = stop_on_signals(stop)
     try:
-        m = load_mission(mission)
+        # a simulator's engine gains (its controller_overrides); udp: the robot file's own
+        m = load_mission(mission, engine=ENGINE_OF.get(backend))
         if dry_run and hung:
             raise click.UsageError("--dry-run and --hung exclude each other")
         safety = SafetyConfig(
@@ -179,16 +205,16 @@ def run_cmd(
         restore_signals(previous)
         raise
     try:  # from here the process ends with this verb: no signal may kill its exit
-        if backend == "sim":
+        if backend in ENGINE_OF:
             from trotcli.backends import make_sim
             from trotcli.backends.base import SimError
 
             try:  # behind the mission's disturbances (trotcli.disturb)
-                be = make_sim("pybullet", m.robot, gui=gui, realtime=realtime, seed=seed)
+                be = make_sim(ENGINE_OF[backend], m.robot, gui=gui, realtime=realtime, seed=seed)
             except SimError as exc:
                 click.echo(f"trot: error: {exc}", err=True)
                 raise SystemExit(EXIT_BAD_INPUT) from None
-            where = "sim"
+            where = backend
         else:
             from trotcli.backends import simulation_only
             from trotcli.backends.udp import BackendError, UdpBackend
@@ -226,6 +252,7 @@ def run_cmd(
                 t_zero=t_zero,
                 backend=backend,
                 seed=seed,
+                model=model_info(be),
                 safety_mode=safety.mode,
                 robot_addr=f"{robot_ip}:{robot_port}" if backend == "udp" else "",
             )

@@ -142,11 +142,23 @@ def run_config(mission, t_zero: float) -> dict:
 
 
 def open_run_log(
-    path: Path, mission, *, t_zero: float, backend: str, seed: int, **metadata
+    path: Path,
+    mission,
+    *,
+    t_zero: float,
+    backend: str,
+    seed: int,
+    model: dict | None = None,
+    **metadata,
 ) -> LogWriter:
     """The run's log at ``path``: a path :func:`log_path` created, or a new file (an existing
-    one is never written over: :class:`FileExistsError`)."""
+    one is never written over: :class:`FileExistsError`).
+
+    ``model``: the backend's model parameters (:func:`trotcli.backends.model_info`), kept in
+    the config as ``backend`` beside its ``--backend`` name; its ``engine`` (the simulator a
+    replay must use; ``""`` for a robot) also in the metadata."""
     path = Path(path)
+    model = dict(model or {})
     with _claimed_lock:
         mine = path in _claimed
         _claimed.discard(path)
@@ -160,11 +172,12 @@ def open_run_log(
             robot=mission.robot,
             mission_path=mission.path,
             mission_text=mission.text,
-            config=run_config(mission, t_zero),
+            config={**run_config(mission, t_zero), "backend": {"name": backend, **model}},
             metadata={
                 "mission": mission.name,
                 "kind": mission.kind,
                 "backend": backend,
+                "engine": model.get("engine", ""),
                 "seed": seed,
                 **metadata,
             },
