@@ -196,7 +196,7 @@ def test_estimator_pose_fuses_a_udp_pose_stream(trot):
     robot, rec = trot
     plain = EstimatorPose(robot)
     assert plain.warning() == ESTIMATOR_WARNING and plain.age() == math.inf
-    ref = LinearKalmanFilter(robot)
+    ref = LinearKalmanFilter(robot, use_contact=False)  # EstimatorPose's default
     ref.reset(Sensors(0.0, rec.q[0], [0.0] * 12, tuple(rec.quat[0]), (0, 0, 0), rec.acc[0]))
     plain.reset(tuple(rec.quat[0]), rec.q[0].tolist())
     for k in range(1, 200):

@@ -19,7 +19,8 @@ first), 0 in swing; with foot contact sensed, 0 also while the sensor says the f
 ground. An untrusted foot's process and measurement variances are multiplied by up to
 ``swing_factor``, and its velocity and height measurements are blended towards the prediction,
 so a swing foot's state follows its kinematics (it lands where the leg puts it) without moving
-the trunk. With no leg commanded to the ground (limp, damping) the trunk is taken to be at rest.
+the trunk. With no leg commanded to the ground (limp, damping) the feet the sensors say are on
+it are trusted; with none, or no sensing, the trunk is taken to be at rest.
 
 Structure (why it costs ~50 µs in NumPy): A, B and C are constant and the noise is diagonal and
 the same on x and y, so the 18-state filter is exactly three 6-state filters, one per axis

@@ -40,8 +40,11 @@ def _at_rest(quat: Sequence[float]) -> tuple[float, float, float]:
 
 
 class EstimatorPose:
-    """An :class:`Estimator` (default a :class:`LinearKalmanFilter`) as the UDP backend's pose
-    source, called as :class:`~trotcli.backends.pose.LegOdometry` is.
+    """An :class:`Estimator` as the UDP backend's pose source, called as
+    :class:`~trotcli.backends.pose.LegOdometry` is. The default is a
+    :class:`LinearKalmanFilter` on the commanded phases alone: the A1's foot-force threshold
+    (``UdpBackend.contact_threshold``) is a guess, and a sensor that reads "in the air" through
+    a stance would take that leg out of the filter.
 
     ``stream``: a motion-capture :class:`UdpPoseSource`, polled at every :meth:`update` and
     fused into the estimate (a dropout is bridged by the legs and the IMU; the caller decides
@@ -55,7 +58,9 @@ class EstimatorPose:
         *,
         stream: UdpPoseSource | None = None,
     ) -> None:
-        self.estimator = estimator if estimator is not None else LinearKalmanFilter(robot)
+        self.estimator = (
+            estimator if estimator is not None else LinearKalmanFilter(robot, use_contact=False)
+        )
         self.stream = stream
         self.pos: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self.vel: tuple[float, float, float] = (0.0, 0.0, 0.0)
