@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from trotcli.analysis.fromlog import run_data
+from trotcli.analysis.fromlog import read_run
 from trotcli.analysis.metrics import compute
 from trotcli.analysis.report import comparison_table
 from trotcli.cli.common import EXIT_BAD_INPUT, EXIT_FAILED
@@ -52,7 +52,7 @@ def replay_cmd(log: Path, commands: bool, out: Path) -> None:
         raise SystemExit(EXIT_BAD_INPUT) from None
     click.echo(f"new log: {dst}")
     if commands:
-        rows = [(p.name, compute(run_data(read_log(p)))) for p in (log, dst)]
+        rows = [(p.name, compute(read_run(p)[1])) for p in (log, dst)]
         click.echo(comparison_table(rows))
         return
     part = ""
