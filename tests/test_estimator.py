@@ -224,3 +224,24 @@ def test_estimator_pose_fuses_a_udp_pose_stream(trot):
         assert stream.received == 1
         assert pose.pos == pytest.approx((0.5, -0.25, 0.1), abs=1e-9)  # the first re-anchors
         assert pose.age() < 1.0
+
+
+def test_kf_follows_the_trunk_down_while_limp(robot):
+    """No leg commanded to the ground and no foot sensing (the UDP default): the trunk is
+    taken not to travel, and its height is the lowest foot's, so a robot folding down (MuJoCo's
+    limp A1 sinks 6 cm over 1.6 s, as the real one does under damping) is followed down."""
+    be = make_sim("mujoco", engine_robot(robot, "mujoco"))
+    try:
+        s = be.reset()
+        est = LinearKalmanFilter(robot)
+        e = est.reset(Sensors.from_state(s, contact=False))
+        z0 = s.pos[2]
+        for _ in range(1000):
+            cmd = JointCommand.zero()
+            s = be.step(cmd)
+            e = est.update(Sensors.from_state(s, contact=False), cmd.phase)
+    finally:
+        be.close()
+    assert z0 - s.pos[2] > 0.05  # it did sink
+    assert e.pos[2] == pytest.approx(s.pos[2], abs=0.005)
+    assert math.dist(e.pos[:2], s.pos[:2]) < 0.04

@@ -227,11 +227,16 @@ class LinearKalmanFilter:
             rxy[i] = rz[i] = rp * f
             rxy[4 + i] = rz[4 + i] = rv * f
             rz[8 + i] = rh * f
-        if not grounded:  # limp or damping: the trunk lies (or is held) still
+        if not grounded:  # limp or damping: the trunk does not travel, but it may sink
             rest = 4.0 * cfg.rest_velocity**2
             for j in range(4, 8):
-                yx[j] = yy[j] = yz[j] = 0.0
-                rxy[j] = rz[j] = rest
+                yx[j] = yy[j] = 0.0
+                rxy[j] = rest
+            # its height: the lowest foot is on the ground (the robot folding down onto its
+            # legs), the trunk's velocity in z left to the accelerometer and that height
+            low = min(range(4), key=lambda i: feet[i][2])
+            rz[low] = rp
+            yz[8 + low], rz[8 + low] = r, rh
         off = [i for i in range(4) if trust[i] == 0.0]
         if off:  # before the measurement: the feet off the ground are where the legs put them
             for k in range(3):
