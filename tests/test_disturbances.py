@@ -496,7 +496,7 @@ BAD = [
     ("push: {speed: 0.3, at: [1], every: 2}", "sim.push.every: pushes come at fixed times"),
     ("payload: 2", "sim.payload: must be a mapping"),
     ("payloads: {mass: 2}", "sim.payloads: unknown field (did you mean 'payload'?)"),
-    ("estimated_state: true", "sim.estimated_state: the estimated state is not implemented yet"),
+    ("estimated_state: ekf", "sim.estimated_state: must be one of kf, odometry"),
 ]
 
 

@@ -18,6 +18,7 @@ from trotcli.disturb.config import (
     Push,
     Terrain,
     check_latency,
+    parse_estimated_state,
     parse_friction,
     parse_latency,
     parse_motor,
@@ -113,6 +114,8 @@ class SimConfig:
     noise: Noise | None = None
     push: Push | None = None
     terrain: Terrain | None = None
+    # the estimator (trotcli.estimation) the controller sees the trunk's state from; None: truth
+    estimated_state: str | None = None
 
     def friction_of(self, leg: int) -> float:
         """The friction coefficient of foot ``leg`` (Unitree order)."""
@@ -422,7 +425,7 @@ _DISTURBANCES = {
     "terrain": parse_terrain,
 }
 # accepted as names (a sweep may list them) but not simulated yet: refused in one line
-_NOT_YET = {"estimated_state": "the estimated state is not implemented yet (issue 12's next part)"}
+_NOT_YET: dict[str, str] = {}
 
 
 def parse_sim(sec: Section, base: SimConfig | None) -> SimConfig:
@@ -448,6 +451,9 @@ def parse_sim(sec: Section, base: SimConfig | None) -> SimConfig:
             dist[key] = sec.number(key, lo=0.0, hi=1.0)
         else:
             dist[key] = parse(sec, prev)
+    est = base.estimated_state if base is not None else None
+    if sec.raw("estimated_state", None) is not None:
+        est = parse_estimated_state(sec)
     cfg = SimConfig(
         physics_rate=get("physics_rate", lo=100.0, hi=10000.0, unit="Hz"),
         friction=friction,
@@ -458,6 +464,7 @@ def parse_sim(sec: Section, base: SimConfig | None) -> SimConfig:
         start_q=sec.vector("start_q", 3, base.start_q if base else ..., unit="rad"),
         start_noise=get("start_noise", lo=0.0, hi=0.2, unit="rad"),
         foot_friction=feet,
+        estimated_state=est,
         **dist,
     )
     sec.done()

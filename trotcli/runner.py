@@ -3,6 +3,13 @@
 Everything else (the log, the progress bar, the trace for the summary) watches from the side.
 The loop is paced by the backend: the simulator steps physics, the robot's backend waits for
 the next 2 ms slot. Mission time 0 is when the trot starts (plus, on a path, the lead-in).
+
+Two states per tick in simulation: the one the controller and the tracker see (the sensors'
+through the disturbances, and with ``sim.estimated_state`` the trunk's pose and velocity from
+the estimator the robot uses without motion capture) and the truth (the engine's own, from the
+backend's ``true_state()`` when it has one). The log's ticks, the trace and the fall test are
+the truth; the estimate goes to the log beside it, and ``/step`` records what the tracker
+believed.
 """
 
 from __future__ import annotations
@@ -208,18 +215,21 @@ def body_velocity(state: RobotState, yaw: float) -> tuple[float, float, float]:
     return c * vx + s * vy, -s * vx + c * vy, state.omega_world[2]
 
 
-def fall_reason(state: RobotState, min_height: float, max_tilt: float) -> str:
-    """Why the trunk counts as fallen (too low, or rolled or pitched too far), or ""."""
+def fall_reason(state: RobotState, min_height: float, max_tilt: float, ground: float = 0.0) -> str:
+    """Why the trunk counts as fallen (too low above the ground, whose height under the trunk
+    is ``ground`` m, or rolled or pitched too far), or ""."""
     # the every-tick answer is "", so test first without the Euler angles
     w, x, y, z = state.quat
     roll = atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    if state.pos[2] >= min_height and abs(roll) <= max_tilt:
+    h = state.pos[2] - ground
+    if h >= min_height and abs(roll) <= max_tilt:
         sinp = 2.0 * (w * y - z * x)  # |pitch| <= max_tilt < pi/2  <=>  |sin pitch| <= sin max_tilt
         if abs(sinp) <= sin(max_tilt):
             return ""
     roll, pitch, _ = rpy(state.quat)
-    if state.pos[2] < min_height:
-        return f"trunk at {state.pos[2]:.3f} m, below {min_height:g} m"
+    if h < min_height:
+        above = f" above the ground at {ground:.3f} m" if ground else ""
+        return f"trunk at {h:.3f} m{above}, below {min_height:g} m"
     if abs(roll) > max_tilt or abs(pitch) > max_tilt:
         return f"trunk tilted (roll {roll:+.2f}, pitch {pitch:+.2f} rad; limit {max_tilt:g})"
     return ""
@@ -242,7 +252,25 @@ class _NoLog:
     def tick(self, *a) -> None:
         pass
 
-    step = event = reference_path = tick
+    step = event = reference_path = estimate = tick
+
+
+def _estimated(backend, robot):
+    """``backend`` behind the estimator ``robot.sim.estimated_state`` names."""
+    from trotcli.estimation import make_estimator
+    from trotcli.estimation.source import EstimatedBackend
+
+    name = robot.sim.estimated_state
+    # odometry's drift is the point of comparing it here, not a warning to print
+    kw = {"warn": False} if name == "odometry" else {}
+    return EstimatedBackend(backend, make_estimator(name, robot, **kw))
+
+
+def _truth_of(estimated):
+    def true_state() -> RobotState:
+        return estimated.truth
+
+    return true_state
 
 
 def run(mission: Mission, backend: Backend, **kw) -> RunResult:
@@ -253,6 +281,11 @@ def run(mission: Mission, backend: Backend, **kw) -> RunResult:
     ended: damping until the layer is done (about 1 s), the log recording why (as far as it
     still can). Never raises for a fall. Keywords: commander, progress (a callable
     of (t, total)), stop (a StopFlag), log (a LogWriter), safety (a SafetyConfig).
+
+    On a simulator, ``mission.robot.sim.estimated_state`` puts that estimator
+    (:mod:`trotcli.estimation`) between ``backend`` and the controller
+    (:class:`~trotcli.estimation.source.EstimatedBackend`); ``log.estimate`` then gets each
+    tick's estimate.
     """
     with gc_paused():  # a collection would stall the 500 Hz loop (see trotcli.nogc)
         return _run(mission, backend, **kw)
@@ -302,9 +335,27 @@ def _run(
     watch_pose = mission.reference is not None and backend.has_pose_stream
     # a simulator's run ends at the mission's end and at a fall; a robot is damped down
     simulated = backend.simulated
+    # behind disturbances the state seen is not the truth; the engine's is true_state()
+    true_state = getattr(backend, "true_state", None)
+    estimated = None  # the estimator's stage, when the controller sees its estimate
+    if simulated and robot.sim.estimated_state is not None:
+        estimated = backend = _estimated(backend, robot)
+        if true_state is None:  # a bare engine: the truth is what the estimator was given
+            true_state = _truth_of(estimated)
+    observed = true_state is not None
+    fallen = fall_reason
+    ground = getattr(backend, "ground_height", None) if robot.sim.terrain is not None else None
+    if ground is not None:  # on a slope or bumps the fall test is from the ground beneath
+
+        def fallen(s: RobotState, min_height: float, max_tilt: float) -> str:
+            return fall_reason(s, min_height, max_tilt, ground(s.pos[0], s.pos[1]))
+
     status, reason, at = DONE, "", ""
     wall0 = time.perf_counter()
     state = backend.reset(commander.spawn_pose())
+    truth = true_state() if observed else state
+    if estimated is not None:
+        log.estimate(0.0, estimated.estimate)
     event(0.0, "info", f"mission {mission.name} ({mission.kind}) starts: start-up", "start")
     for text in backend.warnings():
         event(0.0, "warning", text, "backend")
@@ -343,26 +394,32 @@ def _run(
         if ctrl.mode != mode:
             mode = ctrl.mode
             event(t, "info", f"controller: {mode}", "phase")
-        yaw = yaw_of(state.quat)
-        v = body_velocity(state, yaw)
-        if tm >= 0.0 and not ending:  # the state this tick acted on, as logged
-            X, X_ref = commander.track(tm, state, yaw)
-            log.tick(t, state, cmd, ctrl.u, X_ref)
+        yaw = yaw_of(truth.quat)
+        v = body_velocity(truth, yaw)
+        if tm >= 0.0 and not ending:  # the truth of the state this tick acted on, as logged
+            X, X_ref = commander.track(tm, truth, yaw)
+            log.tick(t, truth, cmd, ctrl.u, X_ref)
             ts.append(tm)
             us.extend(ctrl.u)
             vs.extend(v)
-            poses.append(state.pos[0])
-            poses.append(state.pos[1])
+            poses.append(truth.pos[0])
+            poses.append(truth.pos[1])
             poses.append(yaw)
             xs.extend(X)
             refs.extend(X_ref)
         else:
-            log.tick(t, state, cmd, ctrl.u if trotting else zero)
+            log.tick(t, truth, cmd, ctrl.u if trotting else zero)
         upd = commander.update
-        if upd is not None:
+        if upd is not None:  # /step: what the tracker worked with, the velocity it saw
             commander.update = None
-            log.step(t, upd[1], v, upd[3], upd[2], upd[4])
+            v_seen = v if truth is state else body_velocity(state, yaw_of(state.quat))
+            log.step(t, upd[1], v_seen, upd[3], upd[2], upd[4])
         state = backend.step(cmd)
+        truth = state
+        if observed:
+            truth = true_state()
+            if estimated is not None:  # the estimate the next tick acts on, at its time
+                log.estimate((k + 1) * dt, estimated.estimate)
         k += 1
         safety_events()
         if progress is not None and k % every == 0:
@@ -372,7 +429,7 @@ def _run(
                 break
             continue
         if trotting and simulated:
-            why = fall_reason(state, robot.fall_height, robot.fall_tilt)
+            why = fallen(truth, robot.fall_height, robot.fall_tilt)
             if why:  # in simulation a fall ends the run at once: there is nothing to save
                 at = when(t, t_zero, t_trot0)
                 status, reason = FELL, f"the robot fell {at}: {why}"

@@ -8,6 +8,7 @@ import json
 
 import numpy as np
 
+from trotcli.analysis.estimate import estimate_errors
 from trotcli.analysis.metrics import RunData
 from trotcli.log import schemas
 from trotcli.mission.velocity import Segment
@@ -133,6 +134,15 @@ def run_data(d) -> RunData:
         {"t": e.t - t_zero, "level": e.level, "text": e.text, "kind": e.kind} for e in d.events
     ]
     period = 1.0 / float(d.config.get("robot", {}).get("controller", {}).get("rate", 500.0))
+    estimate = None
+    if getattr(d, "estimates", None) is not None:  # the truth's columns are at hand only here
+        sim = d.config.get("robot", {}).get("sim", {})
+        name = sim.get("estimated_state") if isinstance(sim, dict) else None
+        estimate = estimate_errors(
+            d.estimates, tk.t[sel], t_zero, xy, cols["yaw"][sel], cols["v_body"][sel],
+            str(name or ""),
+        )  # fmt: skip
+        d.estimates = None  # held by the RunData now, as its errors
     loop: dict | None = None
     dropped = 0
     for e in d.events:
@@ -156,4 +166,5 @@ def run_data(d) -> RunData:
         period=period,
         dropped=dropped,
         duration=duration,
+        estimate=estimate,
     )

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from trotcli.analysis.estimate import EstimateErrors, estimate_metrics
 from trotcli.analysis.tracking import ErrorStats, tracking_stats
 from trotcli.analysis.velocity import segment_results
 from trotcli.mission.velocity import Segment
@@ -43,6 +44,9 @@ class RunData:
     period: float = 0.002  # s, nominal control period
     dropped: int = 0  # datagrams dropped (UDP)
     duration: float = 0.0  # s, mission length
+    # the state estimator's errors against the truth, when the log carries both (its
+    # controller saw an estimate: sim.estimated_state); see trotcli.analysis.estimate
+    estimate: EstimateErrors | None = None
 
 
 def _stats_dict(s: ErrorStats) -> dict:
@@ -172,6 +176,8 @@ def compute(d: RunData) -> dict:
         m["velocity"] = velocity_metrics(d)
     if len(d.t) and np.isfinite(d.X).any():
         m["tracking"] = tracking_metrics(d)
+    if d.estimate is not None:
+        m["estimate"] = estimate_metrics(d.estimate)
     return m
 
 

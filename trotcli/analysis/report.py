@@ -80,6 +80,40 @@ def drift_line(m: dict) -> str:
     return f"drift under a zero command: {NOT_MEASURED} (not measured: {why})"
 
 
+ESTIMATE_LABEL = {"position": "|x, y| (m)", "velocity": "|vx, vy| (m/s)", "yaw": "yaw (rad)"}
+
+
+def estimate_table(est: dict) -> str:
+    rows = [
+        [
+            label,
+            f(est[key]["rms"], 4, False),
+            f(est[key]["max"], 4, False),
+            f(est[key]["t_max"], 1, False),
+            f(est[key]["p95"], 4, False),
+        ]
+        for key, label in ESTIMATE_LABEL.items()
+    ]
+    return format_table(["error", "rms", "max |e|", "at t s", "p95 |e|"], rows)
+
+
+def estimate_lines(est: dict) -> list[str]:
+    """The report's part on the state estimate the controller saw (its own error)."""
+    name = f" ({est['estimator']})" if est.get("estimator") else ""
+    pct = est["drift_percent"]
+    drift = (
+        f"position error at the end: {f(est['drift'], 3, False)} m after "
+        f"{f(est['distance'], 2, False)} m travelled"
+        + (f" ({pct:.2f} % drift)" if pct is not None else "")
+    )
+    return [
+        f"state estimate{name} the controller saw, estimate minus truth, horizontal, whole "
+        "mission:",
+        estimate_table(est),
+        drift,
+    ]
+
+
 def format_metrics(m: dict, *, detail: bool = False) -> str:
     """The body of a run's report: velocity segments and/or tracking errors, then health."""
     parts = []
@@ -99,9 +133,14 @@ def format_metrics(m: dict, *, detail: bool = False) -> str:
         if parts:
             parts.append("")
         parts += [
-            "tracking error of the tracked point, reference minus actual, whole mission:",
+            "tracking error of the tracked point, reference minus actual, whole mission"
+            + (" (the truth, not the estimate the tracker saw):" if "estimate" in m else ":"),
             tracking_table(m["tracking"]),
         ]
+    if "estimate" in m:  # tracking above is against the truth; this is the estimate's own
+        if parts:
+            parts.append("")
+        parts += estimate_lines(m["estimate"])
     if detail:
         tm = m["timing"]
         line = f"control loop: {tm['source']}, {tm['overruns']} overruns"

@@ -10,7 +10,11 @@ without disturbances runs on the bare engine. Each draws from its own stream of 
 
 The wrappers stack as the signal flows: the controller's command is delayed by the link, then
 scaled by the motor boards; the engine's true state is pushed on, measured with noise, then
-delayed on its way back.
+delayed on its way back. Beneath them all a :class:`~trotcli.disturb.wrapper.TruthTap` keeps
+that true state (``true_state()``): the log records it, whatever the controller saw.
+
+The estimated state (``sim.estimated_state``) is not a wrapper here: the runner puts the
+estimator between the (disturbed) backend and the controller, as on the robot.
 """
 
 from __future__ import annotations
@@ -30,10 +34,11 @@ def wrap(backend: Any, robot: Robot, seed: int) -> Any:
     from trotcli.disturb.motor import MotorFactors
     from trotcli.disturb.noise import SensorNoise
     from trotcli.disturb.push import Pushes
+    from trotcli.disturb.wrapper import TruthTap
 
     sim, c = robot.sim, robot.controller
     period = c.dt
-    out = backend
+    out = TruthTap(backend)
     if sim.push is not None:
         out = Pushes(out, sim.push, seed, period, c.t_limp + c.t_stand + c.t_hold)
     m = sim.motor
@@ -46,7 +51,7 @@ def wrap(backend: Any, robot: Robot, seed: int) -> Any:
         out = SensorNoise(out, sim.noise, seed, period)
     if lat is not None and lat.state_ms > 0:
         out = StateLatency(out, round(lat.state_ms / (1000.0 * period)))
-    return out
+    return backend if out.inner is backend else out  # none set: the bare engine, no tap
 
 
 def _noisy(sim: SimConfig) -> bool:
@@ -60,4 +65,6 @@ def active(sim: SimConfig) -> list[str]:
     for key in ("restitution", "payload", "motor", "latency", "noise", "push", "terrain"):
         if getattr(sim, key) is not None:
             keys.append(key)
+    if getattr(sim, "estimated_state", None) is not None:
+        keys.append("estimated_state")
     return keys

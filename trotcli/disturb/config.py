@@ -268,3 +268,27 @@ def parse_terrain(sec: Section, base: Terrain | None) -> Terrain:
 def grid_step(wavelength: float) -> float:
     """m between the rough floor's samples: a tenth of a wavelength, 5 cm at most."""
     return min(wavelength / 10.0, 0.05)
+
+
+# The estimators a simulated run can feed the controller instead of the truth: the names of
+# trotcli.estimation.ESTIMATORS (not imported: the estimators import trotcli.robot, which
+# imports this module).
+ESTIMATED_STATES = ("kf", "odometry")
+
+
+def parse_estimated_state(sec: Section) -> str | None:
+    """``estimated_state``: which estimator the controller and tracker see the trunk's pose
+    and velocity from (``kf``, ``odometry``; ``true``: ``kf``, the UDP backend's default), or
+    ``false``: the simulator's truth (the default)."""
+    v = sec.raw("estimated_state")
+    if v is True:
+        return ESTIMATED_STATES[0]
+    if v is False:
+        return None
+    if isinstance(v, str) and v in ESTIMATED_STATES:
+        return v
+    raise sec.error(
+        "estimated_state",
+        f"must be one of {', '.join(ESTIMATED_STATES)} (true: kf; false: the simulator's "
+        f"truth), got {brief(v)}",
+    )

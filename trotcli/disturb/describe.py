@@ -69,4 +69,6 @@ def describe(sim: dict[str, Any] | None) -> str:
                 f"rough {_g(t['amplitude'])} cm at {_g(t['wavelength'])} m over {_g(t['size'])} m"
             )
         parts.append("terrain " + (", ".join(bits) or "flat"))
+    if sim.get("estimated_state"):
+        parts.append(f"estimated state ({sim['estimated_state']})")
     return ", ".join(parts)

@@ -75,6 +75,23 @@ class Steps:
         return len(self.t)
 
 
+@dataclass
+class Estimates:
+    """The state estimator's output per control tick (``/estimate``: a run whose controller
+    saw it instead of the simulator's truth, which /tick holds). float64 holding the logged
+    float32 values, but ``t``."""
+
+    t: np.ndarray  # (n,) s, robot time of the tick that acted on it
+    pos: np.ndarray  # (n, 3) m, trunk origin, world
+    quat: np.ndarray  # (n, 4) w, x, y, z
+    vel: np.ndarray  # (n, 3) m/s, world
+    pos_std: np.ndarray  # (n, 3) m, 1 sigma (NaN: the estimator has none)
+    vel_std: np.ndarray  # (n, 3) m/s
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+
 @dataclass(frozen=True)
 class Event:
     t: float  # s, robot time (to the ns the log stores)
@@ -113,6 +130,8 @@ class LogData:
     recovery: dict[str, str] = field(default_factory=dict)  # what trot recover recorded
     #: What ``read_log(derive=...)`` made of the ticks, a column per name, a row per tick.
     derived: dict[str, np.ndarray] = field(default_factory=dict)
+    #: The estimator's output, when the log has an ``/estimate`` topic (else None).
+    estimates: Estimates | None = None
 
     @property
     def corrupt(self) -> bool:
@@ -284,7 +303,12 @@ def read_log(
     scanner = Scanner(path)
     ticks = _Columns(path, schemas.TICK, names, derive)
     steps = _Columns(path, schemas.STEP, [f.name for f in schemas.STEP.fields])
-    by_topic = {schemas.TOPIC_TICK: ticks, schemas.TOPIC_STEP: steps}
+    estimates = _Columns(path, schemas.ESTIMATE, [f.name for f in schemas.ESTIMATE.fields])
+    by_topic = {
+        schemas.TOPIC_TICK: ticks,
+        schemas.TOPIC_STEP: steps,
+        schemas.TOPIC_ESTIMATE: estimates,
+    }
     sink: dict[int, _Columns | list[RawMessage]] = {}
     event_msgs: list[RawMessage] = []
     path_msgs: list[RawMessage] = []
@@ -325,6 +349,7 @@ def read_log(
             attachments[rec.name] = rec.data
     ticks.flush()
     steps.flush()
+    estimates.flush()
 
     damaged_metadata = any(d.what == "METADATA record" for d in scanner.damage)
     if metadata is None:
@@ -350,7 +375,11 @@ def read_log(
 
     # scanner damage first, in file order, then what did not decode
     problems[:0] = [_problem_line(d, when) for d in scanner.damage]
-    for cols, topic in ((ticks, schemas.TOPIC_TICK), (steps, schemas.TOPIC_STEP)):
+    for cols, topic in (
+        (ticks, schemas.TOPIC_TICK),
+        (steps, schemas.TOPIC_STEP),
+        (estimates, schemas.TOPIC_ESTIMATE),
+    ):
         if cols.bad:
             problems.append(f"{cols.bad} {topic} messages do not decode ({cols.bad_why}); "
                             "skipped")  # fmt: skip
@@ -414,7 +443,15 @@ def read_log(
         problems=problems,
         recovery=recovery,
         derived=ticks.derived(),
+        estimates=_estimates(estimates, schemas.TOPIC_ESTIMATE in topic_schema),
     )
+
+
+def _estimates(cols: _Columns, present: bool) -> Estimates | None:
+    """The /estimate columns, or None for a log without the topic."""
+    if not present:
+        return None
+    return Estimates(**{f.name: cols.column(f.name) for f in schemas.ESTIMATE.fields})
 
 
 def _short(value: object) -> str:

@@ -31,6 +31,7 @@ TOPIC_EVENTS = "/events"
 TOPIC_TF = "/tf"
 TOPIC_TF_STATIC = "/tf_static"
 TOPIC_ROBOT = "/robot_description"
+TOPIC_ESTIMATE = "/estimate"  # only in a run whose controller saw an estimator's state
 
 WORLD_FRAME = "world"
 
@@ -94,6 +95,22 @@ STEP = FixedLayout(
     ],
 )
 
+# The state estimator's output at every control tick of a run whose controller saw it instead
+# of the simulator's truth (sim.estimated_state): /tick then holds the truth, this what the
+# controller and the tracker were given, at the same robot time t. Its own message (not new
+# Tick fields), so a log without an estimate is byte for byte what it was.
+ESTIMATE = FixedLayout(
+    "trot.Estimate",
+    [
+        Field("t", 1, "double"),  # s, robot time: the tick that acted on it
+        Field("pos", 2, "float", 3),  # m, trunk origin, world
+        Field("quat", 3, "float", 4),  # w, x, y, z, world <- trunk
+        Field("vel", 4, "float", 3),  # m/s, trunk origin, world
+        Field("pos_std", 5, "float", 3),  # m, the estimator's 1 sigma per axis (NaN: none)
+        Field("vel_std", 6, "float", 3),  # m/s
+    ],
+)
+
 # Event levels, as trot names them and as foxglove.Log.Level numbers them.
 LEVELS = {"debug": 1, "info": 2, "warning": 3, "error": 4}
 LEVEL_NAMES = {v: k for k, v in LEVELS.items()} | {0: "info", 5: "error"}
@@ -143,6 +160,17 @@ def trot_descriptor_set() -> bytes:
     fdp = descriptor_pb2.FileDescriptorProto(name="trot/log.proto", package="trot", syntax="proto3")
     fdp.message_type.append(TICK.descriptor())
     fdp.message_type.append(STEP.descriptor())
+    return descriptor_pb2.FileDescriptorSet(file=[fdp]).SerializeToString()
+
+
+@cache
+def estimate_descriptor_set() -> bytes:
+    """Serialized ``FileDescriptorSet`` holding ``trot.Estimate`` (a file of its own: the
+    Tick and Step schemas stay as they were)."""
+    fdp = descriptor_pb2.FileDescriptorProto(
+        name="trot/estimate.proto", package="trot", syntax="proto3"
+    )
+    fdp.message_type.append(ESTIMATE.descriptor())
     return descriptor_pb2.FileDescriptorSet(file=[fdp]).SerializeToString()
 
 

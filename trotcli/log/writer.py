@@ -33,7 +33,7 @@ import trotcli
 from trotcli.control.types import JointCommand, RobotState
 from trotcli.log import cdr, schemas
 from trotcli.log.mcapfile import McapFile
-from trotcli.log.schemas import STEP, TICK
+from trotcli.log.schemas import ESTIMATE, STEP, TICK
 from trotcli.log.urdf import TransformTree, viewer_urdf
 from trotcli.robot import LEG_NAMES, Robot, resolve_urdf
 
@@ -262,6 +262,37 @@ class LogWriter:
         for ch, pose in ((self._ch_pose_ref, ref_pose), (self._ch_pose_act, act_pose)):
             if all(math.isfinite(v) for v in pose):
                 self._add(ch, ns, self._pose.encode(ns, *pose))
+
+    def estimate(self, t: float, e) -> None:
+        """Log the state estimator's output the tick at robot time ``t`` (s) acts on (``e``: a
+        :class:`trotcli.estimation.Estimate`), on ``/estimate``; /tick then holds the truth.
+
+        The channel is registered at the first call, so a run without an estimator writes
+        exactly the log it wrote before. Floats as float32, as in /tick.
+        """
+        if self._closed:
+            raise RuntimeError(f"{self.path}: estimate() after close()")
+        try:
+            ch, pack_into, k = self._estimate_writer
+        except AttributeError:
+            ch, pack_into, k = self._estimate_writer = self._estimate_channel()
+        pos = self._reserve(ch, self.start_ns + round(t * 1e9), ESTIMATE.size)
+        try:
+            pack_into(
+                self._buf, pos, k[0], t, k[1], *e.pos, k[2], *e.quat, k[3], *e.vel,
+                k[4], *e.pos_std, k[5], *e.vel_std,
+            )  # fmt: skip
+        except (OverflowError, struct.error):  # a diverged estimate: clamp, as a tick is
+            self._buf[pos : pos + ESTIMATE.size] = ESTIMATE.struct.pack(
+                k[0], t, k[1], *_clamp(e.pos), k[2], *_clamp(e.quat), k[3], *_clamp(e.vel),
+                k[4], *_clamp(e.pos_std), k[5], *_clamp(e.vel_std),
+            )  # fmt: skip
+
+    def _estimate_channel(self) -> tuple:
+        w = self._w
+        sid = w.register_schema(ESTIMATE.full_name, "protobuf", schemas.estimate_descriptor_set())
+        ch = w.register_channel(schemas.TOPIC_ESTIMATE, "protobuf", sid)
+        return ch, ESTIMATE.struct.pack_into, ESTIMATE.prefixes
 
     def reference_path(self, points: list[tuple[float, float, float]]) -> None:
         """Log the mission's reference path once: (x, y, z) points in m, world frame.
