@@ -28,7 +28,7 @@ ENGINES = ("pybullet", "mujoco")
 
 
 def child(engine: str, rfd: int, wfd: int, turn: int) -> None:
-    from trotcli.backends import engine_class, make_sim
+    from trotcli.backends import engine_class, make_sim, model_info
     from trotcli.log.runlog import log_path, open_run_log
     from trotcli.mission import load_mission
     from trotcli.runner import mission_t_zero, run
@@ -58,7 +58,10 @@ def child(engine: str, rfd: int, wfd: int, turn: int) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         be = make_sim(engine, mission.robot)
         path = log_path(Path(tmp), mission.name)
-        w = open_run_log(path, mission, t_zero=mission_t_zero(mission), backend=engine, seed=0)
+        w = open_run_log(
+            path, mission, t_zero=mission_t_zero(mission), backend=engine, seed=0,
+            model=model_info(be),
+        )  # fmt: skip
         take()
         res = run(mission, be, log=w)
         w.close("done")
@@ -154,6 +157,37 @@ def sim_to_sim(jobs: int) -> None:
         print("  ".join(str(c).ljust(w) for c, w in zip(r, widths, strict=True)).rstrip())
     n = len(paths)
     print(f"missions passing: PyBullet {passed['pybullet']}/{n}, MuJoCo {passed['mujoco']}/{n}")
+    print()
+    print(markdown(paths, res))
+
+
+def _worst(r) -> str:
+    """The expectation a run comes closest to failing (largest share of its bound used)."""
+    best, text = -1.0, ""
+    for exp, v, _ok in r.checks:
+        if v is None or exp.hi is None or exp.hi <= 0 or exp.metric == "fell":
+            continue
+        share = abs(v) / exp.hi
+        if share > best:
+            short = exp.metric.replace("velocity.", "").replace("tracking.", "")
+            best, text = share, f"{short} {v:.3g} ({share:.0%} of {exp.hi:g})"
+    return text
+
+
+def markdown(paths, res) -> str:
+    """One row per mission: each engine's verdict and its closest call (the README table)."""
+    lines = [
+        "| mission | PyBullet | closest to its bound | MuJoCo | closest to its bound |",
+        "|---|---|---|---|---|",
+    ]
+    for p in paths:
+        cells = []
+        for e in ENGINES:
+            r = res[(p, e)]
+            verdict = "PASS" if r.passed else f"FAIL ({r.status})"
+            cells += [verdict, _worst(r) if r.status == "done" else r.error]
+        lines.append(f"| {res[(p, ENGINES[0])].name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
 
 
 def main() -> None:

@@ -39,9 +39,11 @@ joints:
   kp_max: 200.0                  # N·m/rad, largest gain the safety layer lets through
   kd_max: 10.0                   # N·m·s/rad
   # What the motors add at each joint, which a URDF cannot carry (MuJoCo's model uses them;
-  # PyBullet's has none). Values as MuJoCo Menagerie's unitree_a1 (README, "MuJoCo").
+  # PyBullet's has none). Unitree's own MuJoCo A1 (unitree_mujoco, data/a1/xml/a1.xml), not
+  # Menagerie's damping 1/2/2: 2 N·m·s/rad at the 21 rad/s velocity limit is 42 N·m, more
+  # than the motor's 33.5 (README, "MuJoCo").
   armature: {hip: 0.01, thigh: 0.01, calf: 0.01}   # kg·m², reflected rotor inertia: ~1e-4 rotor × 9.1² gear
-  damping: {hip: 1.0, thigh: 2.0, calf: 2.0}       # N·m·s/rad, viscous joint friction
+  damping: {hip: 0.01, thigh: 0.01, calf: 0.01}    # N·m·s/rad, viscous joint friction
   frictionloss: {hip: 0.2, thigh: 0.2, calf: 0.2}  # N·m, dry joint friction
 
 controller:
@@ -50,12 +52,12 @@ controller:
   h0: 0.3                        # m, foot below the hip when standing and in stance
   h_cl: 0.1                      # m, ground clearance at mid-swing
   kp: 50.0                       # N·m/rad, every joint, every phase
-  kd: 5.0                        # N·m·s/rad (the paper's 10 chatters without rotor armature)
+  kd: 10.0                       # N·m·s/rad, the authors'; PyBullet's model (no armature) runs 5
   t_limp: 1.0                    # s, zero torque at start-up
   t_stand: 2.0                   # s, quintic from the current feet to the standing pose
   t_hold: 0.5                    # s, stand still before the first step (the trunk settles)
   liftoff_hold: 0.005            # s, a swing leg keeps its stance feed-forward this long
-  friction_ff: 0.0               # fraction of joints.damping/frictionloss fed forward at q̇_ref (PyBullet's model has none)
+  friction_ff: 1.0               # fraction of joints.damping/frictionloss fed forward at q̇_ref (PyBullet: 0, none modelled)
 
 command_limits:                  # the controller saturates U = (vx, vy, omega) to these
   vx: 1.0                        # m/s

@@ -11,7 +11,11 @@ ROOT = Path(__file__).resolve().parents[1]
 
 @pytest.fixture(scope="session")
 def robot():
-    return with_overrides(load_robot(ROOT / "robots" / "a1.yaml"), None, None)
+    """robots/a1.yaml as the PyBullet engine runs it (its controller overrides applied)."""
+    from trotcli.backends import engine_robot
+
+    a1 = load_robot(ROOT / "robots" / "a1.yaml")
+    return with_overrides(engine_robot(a1, "pybullet"), None, None)
 
 
 @pytest.fixture(scope="session")

@@ -274,7 +274,7 @@ def test_sim_robot_command_runs_and_stops(tmp_path):
     r = CliRunner().invoke(sim_robot_cmd, ["--port", "0", "--duration", "0.3", "--loss", "0.1"])
     assert r.exit_code == 0, r.output
     first = r.output.splitlines()[0]
-    assert first.startswith("A1 emulator on 127.0.0.1:") and "(PyBullet, 500 Hz)" in first
+    assert first.startswith("A1 emulator on 127.0.0.1:") and "(MuJoCo, 500 Hz)" in first
     assert "loss 10 %" in first
 
 

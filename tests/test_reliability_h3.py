@@ -402,12 +402,13 @@ def test_sim_robot_stopped_while_pybullet_loads_exits_cleanly(monkeypatch):
     import trotcli.backends.emulator as emulator
     from trotcli.cli.sim_robot import sim_robot_cmd
 
-    class Interrupted(emulator.PyBulletBackend):
-        def __init__(self, *a, **kw) -> None:
-            os.kill(os.getpid(), signal.SIGINT)  # Ctrl-C while the simulator loads
-            super().__init__(*a, **kw)
+    real = emulator.make_sim
 
-    monkeypatch.setattr(emulator, "PyBulletBackend", Interrupted)
+    def interrupted(*a, **kw):
+        os.kill(os.getpid(), signal.SIGINT)  # Ctrl-C while the simulator loads
+        return real(*a, **kw)
+
+    monkeypatch.setattr(emulator, "make_sim", interrupted)
     saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         r = CliRunner().invoke(sim_robot_cmd, ["--port", "0", "--duration", "20"])

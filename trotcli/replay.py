@@ -14,8 +14,7 @@ from trotcli.log.runlog import log_path, open_run_log
 from trotcli.log.schemas import TICK
 from trotcli.mission.load import mission_from_text
 from trotcli.robot import robot_from_dict
-from trotcli.runner import mission_t_zero
-from trotcli.simulate import simulate
+from trotcli.runner import mission_t_zero, run
 
 
 @dataclass
@@ -86,28 +85,58 @@ def compare_ticks(a, b, partial: bool = False) -> Comparison:
     return Comparison(identical, n, (len(a.t), len(b.t)), first, unmatched, partial)
 
 
+def engine_of(d) -> str:
+    """The simulator engine a log's run is replayed on: the one it was simulated on (its
+    ``engine`` metadata; before that field, its ``backend``: ``mujoco``, a sweep cell's engine
+    name, or else PyBullet, the only engine there was). A robot's run (``engine`` empty) is
+    replayed on MuJoCo: the robot file's gains it ran with are for a model with armature."""
+    from trotcli.backends import ENGINE_OF, SIM_ENGINES
+
+    md = d.metadata
+    engine, backend = md.get("engine"), md.get("backend", "")
+    if engine in SIM_ENGINES:
+        return engine
+    if engine == "":
+        return "mujoco"
+    if backend in SIM_ENGINES:
+        return backend
+    return ENGINE_OF.get(backend, "pybullet")
+
+
 def replay_mission(src: Path, out_dir: Path) -> tuple[Path, Comparison, str]:
-    """Re-run the logged mission with the logged robot, configuration and seed."""
+    """Re-run the logged mission with the logged robot, configuration, seed and engine."""
+    from trotcli.backends import BACKEND_OF, make_sim, model_info
+
     d = read_log(src)
     m = _mission_of(d)
     if len(d.ticks) == 0:
         raise LogError(f"{src}: the log holds no ticks to compare a replay with")
     seed = _seed_of(d)
-    dst = log_path(out_dir, f"{m.name}-replay")
-    log = open_run_log(
-        dst,
-        m,
-        t_zero=mission_t_zero(m),
-        backend="sim",
-        seed=seed,
-        replay_of=str(src),
-        replay="mission",
-    )
+    engine = engine_of(d)
+    be = make_sim(engine, m.robot, seed=seed)  # with the run's disturbances
+    try:
+        dst = log_path(out_dir, f"{m.name}-replay")
+        log = open_run_log(
+            dst,
+            m,
+            t_zero=mission_t_zero(m),
+            backend=BACKEND_OF[engine],
+            seed=seed,
+            model=model_info(be),
+            replay_of=str(src),
+            replay="mission",
+        )
+    except BaseException:
+        be.close()
+        raise
     res = None
     try:
-        res = simulate(m, seed=seed, log=log)
+        res = run(m, be, log=log)
     finally:
-        log.close(res.reason or res.status if res is not None else "crashed")
+        try:
+            be.close()
+        finally:
+            log.close(res.reason or res.status if res is not None else "crashed")
     partial = d.cut_short or d.corrupt
     return dst, compare_ticks(d.ticks, read_log(dst).ticks, partial), res.status
 
@@ -129,7 +158,7 @@ def replay_commands(src: Path, out_dir: Path) -> Path:
     The new log has the original's mission, reference and command stream, so `trot analyze`
     compares the two directly.
     """
-    from trotcli.backends import make_sim
+    from trotcli.backends import BACKEND_OF, make_sim, model_info
 
     d = read_log(src)
     m = _mission_of(d)
@@ -139,14 +168,16 @@ def replay_commands(src: Path, out_dir: Path) -> Path:
     n = commands_before_gap(tk.t)
     seed = _seed_of(d)
     dst = log_path(out_dir, f"{m.name}-commands")
-    be = make_sim("pybullet", m.robot, seed=seed)  # with the run's disturbances
+    engine = engine_of(d)
+    be = make_sim(engine, m.robot, seed=seed)  # with the run's disturbances
     w, x, y, z = tk.quat[0]
     yaw0 = float(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
     state = be.reset((float(tk.pos[0, 0]), float(tk.pos[0, 1]), yaw0))
     t_zero = float(d.config.get("mission", {}).get("t_zero", mission_t_zero(m)))
     log = open_run_log(
-        dst, m, t_zero=t_zero, backend="sim", seed=seed, replay_of=str(src), replay="commands"
-    )
+        dst, m, t_zero=t_zero, backend=BACKEND_OF[engine], seed=seed, model=model_info(be),
+        replay_of=str(src), replay="commands",
+    )  # fmt: skip
     log.event(0.0, "info", f"open-loop replay of the commands in {src}", "start")
     try:
         for i in range(n):

@@ -1,4 +1,5 @@
-"""An A1 on loopback: the robot's side of the low-level UDP protocol, simulated in PyBullet.
+"""An A1 on loopback: the robot's side of the low-level UDP protocol, simulated in MuJoCo or
+PyBullet.
 
 :class:`Emulator` binds (by default) 127.0.0.1:8007, the A1's address on its own network moved
 to loopback, and behaves as the robot's motion-control board, as far as the protocol notes
@@ -11,10 +12,11 @@ know it:
   second controller on the machine cannot take the robot over or draw its replies away. A
   client that has sent nothing valid for ``CLIENT_IDLE`` s is let go, so that the next run
   (from a new port) is served;
-* it holds the newest command for one control period while PyBullet closes each motor's
-  ``tau + Kp (q_des - q) + Kd (dq_des - dq)`` at every physics step
-  (:class:`~trotcli.backends.pybullet_sim.PyBulletBackend`), paced to the wall clock at the
-  control rate (500 Hz). Motor mode 0x0A is servo; any other mode (0x00 "stop") is no torque;
+* it holds the newest command for one control period while the simulator (``engine``, made
+  by :func:`trotcli.backends.make_sim`; MuJoCo by default, the model with the rotor armature
+  that the robot file's gains, which a UDP client sends, are for) closes each motor's
+  ``tau + Kp (q_des - q) + Kd (dq_des - dq)`` at every physics step, paced to the wall clock
+  at the control rate (500 Hz). Motor mode 0x0A is servo; any other mode (0x00 "stop") is no torque;
   q = PosStopF drops the position term and dq = VelStopF the velocity term;
 * after every period it replies to the client with a 771-byte LowState: q, dq, tauEst (the
   torque applied), the IMU (quaternion, gyro, accelerometer, rpy), footForce (the contact
@@ -44,9 +46,9 @@ import threading
 import time
 from dataclasses import dataclass, fields
 
-# pybullet_sim imports pybullet with its build banner silenced: import it through there
+from trotcli.backends import UnknownEngine, make_sim
+from trotcli.backends.base import SimError
 from trotcli.backends.pose import encode_pose, quat_rotate
-from trotcli.backends.pybullet_sim import PyBulletBackend, pybullet
 from trotcli.backends.udp import BackendError, is_loopback
 from trotcli.backends.unitree_wire import (
     LOWCMD_SIZE,
@@ -71,7 +73,10 @@ __all__ = ["DEFAULT_PORT", "Emulator", "Faults", "lowcmd_to_joint_command"]
 
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8007
-GRAVITY = 9.81  # m/s², as PyBulletBackend sets it
+GRAVITY = 9.81  # m/s², as both simulators set it
+#: The emulator's engine unless told: the robot file's controller block (what `trot run
+#: --backend udp` sends) is for a model with rotor armature; PyBullet's takes Kd 5 only
+DEFAULT_ENGINE = "mujoco"
 _GARBAGE_MAX = 1400  # bytes, longest garbage datagram (one Ethernet frame's payload)
 CLIENT_IDLE = 1.0  # s without a valid command before the client is let go (unless pinned)
 
@@ -184,10 +189,12 @@ class Emulator:
     """The simulated A1 behind a UDP socket. ``start()``/``stop()`` run it in a thread;
     ``run_forever()`` runs it in the caller's (for the CLI).
 
-    robot: the robot description (rate, physics, spawn). host, port: where to listen (port 0:
-    any free port, see :attr:`address`); a non-loopback host raises :class:`BackendError`
-    unless ``allow_non_loopback``. start: the spawn pose (x m, y m, yaw rad). pose_port: if
-    given, publish the ground-truth trunk pose to 127.0.0.1:pose_port at pose_rate Hz.
+    robot: the robot description (rate, physics, spawn). engine: the simulator
+    (:data:`trotcli.backends.SIM_ENGINES`, default :data:`DEFAULT_ENGINE`). host, port: where
+    to listen (port 0: any free port, see :attr:`address`); a non-loopback host raises
+    :class:`BackendError` unless ``allow_non_loopback``. start: the spawn pose (x m, y m,
+    yaw rad). pose_port: if given, publish the ground-truth trunk pose to 127.0.0.1:pose_port
+    at pose_rate Hz.
     faults: :class:`Faults` (default none). seed: the spawn jitter's and the faults' RNG seed.
     client: the only sender to serve, (IP, port) or (IP, None) for any port of that IP
     (default: the sender of the first valid command; see the module docstring).
@@ -197,6 +204,7 @@ class Emulator:
         self,
         robot: Robot,
         *,
+        engine: str = DEFAULT_ENGINE,
         host: str = DEFAULT_HOST,
         port: int = DEFAULT_PORT,
         gui: bool = False,
@@ -240,14 +248,18 @@ class Emulator:
             sock.close()
             raise BackendError(f"the pose port {pose_port} is the emulator's own port")
         self._pose_sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM) if pose_port else None
+        self.engine = engine
         try:
-            self._be = PyBulletBackend(robot, gui=gui, realtime=False, seed=seed)
-        except pybullet.error as e:  # no display for --gui, typically
+            self._be = make_sim(engine, robot, gui=gui, realtime=False, seed=seed)
+        except (SimError, UnknownEngine) as e:  # no display for --gui, typically
             sock.close()
             if self._pose_sock is not None:
                 self._pose_sock.close()
-            raise BackendError(f"cannot start PyBullet{' (GUI)' if gui else ''}: {e}") from None
-        self._be.realtime = False  # GUI implies realtime there; here the emulator paces itself
+            raise BackendError(f"cannot start the {engine} emulator: {e}") from None
+        inner = self._be
+        while hasattr(inner, "inner"):  # behind any disturbance wrappers: the engine itself
+            inner = inner.inner
+        inner.realtime = False  # GUI implies realtime there; here the emulator paces itself
         self.truth: RobotState = self._be.reset(start)  # ground truth, replaced every cycle
         self._gui = gui
         # One RNG per kind of fault (see the module docstring).
@@ -316,7 +328,7 @@ class Emulator:
         self._stop.set()
 
     def stop(self) -> None:
-        """Stop the thread (if any) and release the sockets and PyBullet. Idempotent."""
+        """Stop the thread (if any) and release the sockets and the simulator. Idempotent."""
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=5.0)
@@ -493,12 +505,7 @@ class Emulator:
         a = ((v[0] - vp[0]) * inv, (v[1] - vp[1]) * inv, (v[2] - vp[2]) * inv + GRAVITY)
         w, x, y, z = s.quat
         acc = quat_rotate((w, -x, -y, -z), a)
-        force = [0.0] * 4
-        toe_leg = {link: i for i, link in enumerate(be.toes)}
-        for c in pybullet.getContactPoints(bodyA=be.body, bodyB=be.plane, physicsClientId=be._cid):
-            leg = toe_leg.get(c[3])
-            if leg is not None:
-                force[leg] += c[9]  # normal force, N
+        force = be.foot_forces()  # the ground's normal force on each foot, N
         tick = int(round(be.t * 1e6))
         return encode_lowstate_from(
             s.q, s.dq, s.tau, s.quat, s.gyro, acc, rpy(s.quat), force, tick, 0

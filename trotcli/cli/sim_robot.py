@@ -32,6 +32,9 @@ class _OneLineCommand(click.Command):
             raise _Fail(f"{self.name}: {e.format_message()}") from None
 
 
+_ENGINE_NAME = {"mujoco": "MuJoCo", "pybullet": "PyBullet"}
+
+
 def _fraction(name: str, value: float | None) -> float | None:
     if value is not None and not 0.0 <= value <= 1.0:
         raise _Fail(f"--{name} {value:g}: must be a fraction in [0, 1] (0.2 means 20 %)")
@@ -72,7 +75,15 @@ def _start(text: str | None) -> tuple[float, float, float] | None:
     show_default=True,
     help="Robot description (name or YAML file).",
 )
-@click.option("--gui", is_flag=True, help="Open the PyBullet window.")
+@click.option(
+    "--engine",
+    type=click.Choice(["mujoco", "pybullet"]),
+    default="mujoco",
+    show_default=True,
+    help="The simulator behind the wire. MuJoCo's A1 has the rotor armature the robot file's "
+    "gains (what `trot run --backend udp` sends) are for; PyBullet's takes Kd 5 only.",
+)
+@click.option("--gui", is_flag=True, help="Open the engine's window (needs a display).")
 @click.option(
     "--seed",
     type=int,
@@ -143,6 +154,7 @@ def sim_robot_cmd(
     allow_non_loopback: bool,
     port: int,
     robot_name: str,
+    engine: str,
     gui: bool,
     seed: int,
     loss: float,
@@ -162,7 +174,7 @@ def sim_robot_cmd(
     client_text: str | None,
 ) -> None:
     """Emulate an A1 on the low-level UDP protocol (LowCmd in, LowState out, 500 Hz), backed by
-    PyBullet, for `trot run --backend udp` without a robot.
+    MuJoCo (or PyBullet, --engine), for `trot run --backend udp` without a robot.
 
     Listens on loopback only, unless --allow-non-loopback. Faults (--loss ... --silent-after)
     are drawn from --seed. Serves one client (the first to send a valid command, or
@@ -253,6 +265,7 @@ def sim_robot_cmd(
         try:
             emu = Emulator(
                 robot,
+                engine=engine,
                 host=host,
                 port=port,
                 gui=gui,
@@ -276,7 +289,8 @@ def sim_robot_cmd(
         h, p = emu.address
         x, y, yaw = start if start is not None else (0.0, 0.0, 0.0)
         parts = [
-            f"A1 emulator on {h}:{p} (PyBullet, {emu.rate:g} Hz{', GUI' if gui else ''})",
+            f"A1 emulator on {h}:{p} ({_ENGINE_NAME[engine]}, {emu.rate:g} Hz"
+            f"{', GUI' if gui else ''})",
             f"spawn x {x:g} m, y {y:g} m, yaw {yaw:g} rad",
         ]
         if pose_port is not None:
@@ -289,6 +303,17 @@ def sim_robot_cmd(
         )
         parts.append("Ctrl-C to stop" if duration is None else f"stopping after {duration:g} s")
         click.echo("; ".join(parts))
+        from trotcli.backends import engine_overrides
+
+        over = engine_overrides(engine)  # what the engine's model needs instead (PyBullet's)
+        if robot.controller.kd > over.get("kd", robot.controller.kd):
+            click.echo(
+                f"trot: warning: the robot file's Kd {robot.controller.kd:g}, which `trot run "
+                f"--backend udp` sends, chatters on {_ENGINE_NAME[engine]}'s A1 (no rotor "
+                "armature) and trips its power limit: use --engine mujoco, or a mission with "
+                f"controller: {{kd: {over['kd']:g}}}",
+                err=True,
+            )
         sys.stdout.flush()
         emu.run_forever(duration)
     finally:

@@ -173,10 +173,11 @@ def bench_synthetic(seconds: float, directory: Path) -> tuple[float, float]:
 
 def bench_sim(seconds: float, directory: Path) -> None:
     """The real simulated loop without and with logging: real-time factor and tick() cost."""
+    from trotcli.backends import engine_robot
     from trotcli.backends.pybullet_sim import PyBulletBackend
     from trotcli.control.controller import Controller
 
-    robot = a1()
+    robot = engine_robot(a1(), "pybullet")  # the gains PyBullet's model needs
     backend = PyBulletBackend(robot, seed=0)
     controller = Controller(robot)
     n = round(seconds * RATE)

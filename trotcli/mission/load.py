@@ -99,15 +99,16 @@ def load_mission(
     path: str | Path,
     robot: Robot | None = None,
     *,
-    engine: str | None = None,
+    engine: str | None = "pybullet",
     sim_overrides: Mapping[str, Any] | None = None,
 ) -> Mission:
     """Read, validate and resolve a mission file (and its robot).
 
     ``robot`` replaces the robot the file names (a log's resolved robot, for replay): the
     file's controller and sim overrides are applied to it again, which changes nothing.
-    ``engine``: the simulator engine the mission will run on; its controller overrides
-    (trotcli.backends.engine_robot) apply to the robot file's values, the mission's own win.
+    ``engine``: the simulator engine the mission will run on (default PyBullet, the default
+    engine; None: a robot); its controller overrides (trotcli.backends.engine_robot) apply to
+    the robot file's values, the mission's own win.
     ``sim_overrides``: dotted `sim:` keys (``friction``, ``payload.mass``) and values merged
     into the file's `sim:` block before it is validated, as if the file said them (a sweep's
     cell). A value may be a :class:`SimOverride`: an error about it then names where the value
