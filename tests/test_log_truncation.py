@@ -94,6 +94,7 @@ CHILD = textwrap.dedent(
             time.sleep(ahead)
     if error_first:
         log.event(t, "error", "about to be killed", "fatal")
+        time.sleep(0.5)  # handed to the writer's thread at once, not waited for (2 ms loop)
     print(t, flush=True)
     os.kill(os.getpid(), signal.SIGKILL)
     """

@@ -153,6 +153,23 @@ def backend_choice(choices: tuple[str, ...]):
     show_default=True,
     help="Damp if no valid robot state arrived for this many ms.",
 )
+@click.option(
+    "--rt-priority",
+    type=int,
+    default=None,
+    metavar="N",
+    help="udp: run the control loop at SCHED_FIFO priority N (1-99; root or rtprio rights, "
+    "README 'Real-time'); also locks memory unless --no-mlock.",
+)
+@click.option(
+    "--mlock/--no-mlock",
+    default=None,
+    help="udp: lock the process's memory (mlockall), so no page fault stalls the loop "
+    "[default: with --rt-priority].",
+)
+@click.option(
+    "--cpu", type=int, default=None, metavar="N", help="udp: pin the control loop to CPU N."
+)
 def run_cmd(
     mission: Path,
     backend: str,
@@ -172,6 +189,9 @@ def run_cmd(
     hung: bool,
     power_level: int | None,
     watchdog_ms: float,
+    rt_priority: int | None,
+    mlock: bool | None,
+    cpu: int | None,
 ) -> None:
     """Run MISSION (a YAML file), log it to OUT, print a summary.
 
@@ -201,6 +221,7 @@ def run_cmd(
             click.echo(f"trot: error: {exc}", err=True)
             raise SystemExit(EXIT_BAD_INPUT) from None
         _stopped_before_start(stop)
+        _real_time(backend, rt_priority, mlock, cpu)
     except BaseException:
         restore_signals(previous)
         raise
@@ -282,6 +303,26 @@ def run_cmd(
         raise SystemExit(result.exit_code)
     finally:
         ignore_signals_while_exiting()
+
+
+def _real_time(backend: str, priority: int | None, mlock: bool | None, cpu: int | None) -> None:
+    """Apply --rt-priority, --mlock and --cpu to this thread, the loop's, before the log's
+    writer thread starts (trotcli.rt); one line and exit 2 where they cannot be."""
+    from trotcli import rt
+
+    try:
+        opts = rt.from_cli(priority, mlock, cpu)
+        if opts.any and backend != "udp":
+            raise rt.RtError(
+                "--rt-priority, --mlock and --cpu are for --backend udp (a simulator runs as "
+                "fast as it can: at SCHED_FIFO it would starve the machine)"
+            )
+        rt.apply(opts)
+    except rt.RtError as exc:
+        click.echo(f"trot: error: {exc}", err=True)
+        raise SystemExit(EXIT_BAD_INPUT) from None
+    if opts.any:
+        click.echo(f"trot: real-time: {opts.describe()}", err=True)
 
 
 def _stopped_before_start(stop: StopFlag) -> None:

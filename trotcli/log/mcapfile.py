@@ -16,7 +16,8 @@ everything rare and does four things differently:
   GIL), in order, with every other file write, so the caller never waits on I/O.
 
 The file is standard MCAP (v0): chunk, message, attachment and metadata indexes, statistics,
-summary offsets and a CRC'd footer; the data section CRC is left 0 (optional in the spec).
+summary offsets, a CRC'd footer, and the data section's CRC (kept by the worker as it writes,
+so it costs the caller nothing; it is the only CRC over the message indexes).
 """
 
 from __future__ import annotations
@@ -48,11 +49,14 @@ from mcap.records import (
     SummaryOffset,
 )
 
+from trotcli import rt
+
 MAGIC = b"\x89MCAP0\r\n"
 _MESSAGE = struct.Struct("<BQHIQQ")  # opcode, length, channel, sequence, log_time, publish_time
 _MESSAGE_OVERHEAD = _MESSAGE.size  # 31 bytes before the payload
 _FOOTER_HEAD = struct.Struct("<BQQQ")
 _CHUNK_CAPACITY = 1 << 19  # bytes; the buffer grows if a chunk needs more
+_MASK_SLICE = 16  # messages masked per NumPy call (see McapFile._apply_masks)
 
 
 def _record(rec: object) -> bytes:
@@ -78,6 +82,9 @@ class McapFile:
         background: compress and write on a worker thread (False: on the caller's).
         exclusive: create the file, or raise :class:`FileExistsError` (never two writers on
             one file).
+        max_backlog: bytes of chunks waiting for a disk that does not keep up before it is
+            reported as a write error (once; they stay queued): the queue never blocks the
+            caller, so it must not grow without bound either.
 
     A write that fails (a full disk, a file-size limit) is reported once, as an
     :class:`OSError` from the caller's next call; the file is cut back to the end of the last
@@ -94,6 +101,7 @@ class McapFile:
         level: int = 3,
         background: bool = True,
         exclusive: bool = False,
+        max_backlog: int = 64 << 20,
     ) -> None:
         self.path = Path(path)
         # Unbuffered: every write reaches the OS whole or says how far it got, so a failed
@@ -102,7 +110,12 @@ class McapFile:
         self._file = open(self.path, "xb" if exclusive else "wb", buffering=0)  # noqa: SIM115
         # Used by whichever single thread writes (the worker, or the caller without one).
         self._cctx = zstandard.ZstdCompressor(level=level)
-        self._pool = ThreadPoolExecutor(1, thread_name_prefix="mcap") if background else None
+        # Off a real-time loop's CPU and just below its priority (trotcli.rt.helper_thread).
+        self._pool = (
+            ThreadPoolExecutor(1, thread_name_prefix="mcap", initializer=rt.helper_thread)
+            if background
+            else None
+        )
         self._pending: list[Future] = []
         self._lock = threading.Lock()  # guards _error
         self._error: BaseException | None = None
@@ -111,6 +124,8 @@ class McapFile:
         self._finished = False
         # Writer-thread state: file position and everything the summary needs.
         self._pos = 0
+        self._crc = 0  # of every byte written so far: the data section's CRC at the end
+        self._written = 0  # bytes of chunk records the worker is done with (see backlog)
         self._chunk_indexes: list[ChunkIndex] = []
         self._attachment_indexes: list[AttachmentIndex] = []
         self._metadata_indexes: list[MetadataIndex] = []
@@ -121,6 +136,9 @@ class McapFile:
         self._t_start: int | None = None
         self._t_end = 0
         self._masks: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # channel -> (where, bits)
+        self._queued = 0  # bytes of chunk records handed to the worker
+        self.max_backlog = max_backlog
+        self._backlog_said = False
         self._sizes: dict[int, int] = {}  # message size of each masked channel
         #: The open chunk's records. The same bytearray for the file's life (it only grows),
         #: so a caller may keep a reference to pack into at the offsets :meth:`reserve` gives.
@@ -261,7 +279,16 @@ class McapFile:
         self._t_end = max(self._t_end, t1)
         records = bytearray(memoryview(self.buf)[: self._offset])  # the worker's own copy
         self._submit(self._write_chunk, records, index, t0, t1)
+        self._queued += len(records)
         self._new_chunk()
+        if self._pool is not None and not self._backlog_said:
+            behind = self._queued - self._written
+            if behind > self.max_backlog:
+                self._backlog_said = True
+                raise OSError(
+                    f"{self.path}: writing the log failed: the disk does not keep up "
+                    f"({behind / 1e6:.0f} MB waiting)"
+                )
 
     def flush(self, wait: bool = False) -> None:
         """Close the open chunk and hand everything so far to the OS: at once in the
@@ -360,6 +387,7 @@ class McapFile:
                 pass
             raise
         self._pos += len(data)
+        self._crc = zlib.crc32(data, self._crc)
 
     def _write_indexed(self, record: bytes, name: str, attachment: tuple | None) -> None:
         offset = self._pos
@@ -408,6 +436,7 @@ class McapFile:
         # one write for the chunk and its indexes: each write() that reaches the OS releases
         # and retakes the GIL, and every retake makes the control loop hand it over
         self._write(b"".join(out))
+        self._written += len(records)
         self._chunk_indexes.append(
             ChunkIndex(
                 message_start_time=t0,
@@ -423,7 +452,12 @@ class McapFile:
         )
 
     def _apply_masks(self, records: bytearray, index: dict[int, list[int]]) -> None:
-        """AND each masked channel's messages with its mask, in place, all at once."""
+        """AND each masked channel's messages with its mask, in place, a slice at a time.
+
+        NumPy holds the GIL through each call: a chunk's 500 ticks in one call held it for
+        0.5-2 ms, which a control loop waking from select() then waited out. Slices of
+        :data:`_MASK_SLICE` messages take tens of µs each, and the loop gets the GIL between them.
+        """
         if not self._masks:
             return
         arr = np.frombuffer(records, dtype=np.uint8)
@@ -431,11 +465,12 @@ class McapFile:
             flat = index.get(ch)
             if flat:
                 starts = np.asarray(flat[1::2], dtype=np.int64) + _MESSAGE_OVERHEAD
-                at = starts[:, None] + where
-                arr[at] &= bits
+                for i in range(0, len(starts), _MASK_SLICE):
+                    at = starts[i : i + _MASK_SLICE, None] + where
+                    arr[at] &= bits
 
     def _write_summary(self, stats: Statistics) -> None:
-        self._write(_record(DataEnd(data_section_crc=0)))
+        self._write(_record(DataEnd(data_section_crc=self._crc)))
         summary_start = self._pos
         stats.attachment_count = len(self._attachment_indexes)
         stats.metadata_count = len(self._metadata_indexes)

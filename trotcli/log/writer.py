@@ -313,6 +313,8 @@ class LogWriter:
             data=xyz.tobytes(),
         )
         msg.timestamp.FromNanoseconds(ns)
+        # Present though all zero: an absent position is a null translation to Rerun's loader.
+        msg.pose.position.SetInParent()
         msg.pose.orientation.w = 1.0
         self._add(self._ch_path, ns, msg.SerializeToString())
 
@@ -320,7 +322,10 @@ class LogWriter:
         """Log an event at robot time ``t`` (s). ``level`` is debug, info, warning or error;
         ``kind`` is a short machine-readable tag (stored as the foxglove.Log ``name``).
 
-        An error is flushed at once: it is often the last thing a dying run says.
+        An error is handed to the writer at once (it is often the last thing a dying run says)
+        but never waited for: this runs inside the 500 Hz loop, and a trip's events must not
+        wait on the disk while the robot needs damping every 2 ms. The worker has it in the
+        OS milliseconds later; only a process killed within those loses it.
         """
         if self._closed:
             raise RuntimeError(f"{self.path}: event() after close()")
@@ -331,11 +336,14 @@ class LogWriter:
         msg.timestamp.FromNanoseconds(ns)
         self._add(self._ch_events, ns, msg.SerializeToString())
         if level == "error":
-            self.flush()
+            try:
+                self._w.flush()
+            except OSError as exc:
+                self._failed(exc)
 
     def flush(self) -> None:
         """Write everything logged so far to the OS (not fsync: a process crash loses
-        nothing flushed, a power loss may)."""
+        nothing flushed, a power loss may). Waits for the disk: never from the control loop."""
         if not self._closed:
             try:
                 self._w.flush(wait=True)
