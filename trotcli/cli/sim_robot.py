@@ -149,6 +149,22 @@ def _start(text: str | None) -> tuple[float, float, float] | None:
     help="Serve only this sender [default: the sender of the first valid command; another "
     "sender is foreign: dropped, counted, never answered].",
 )
+@click.option(
+    "--rt-priority",
+    type=int,
+    default=None,
+    metavar="N",
+    help="Run the emulator's loop at SCHED_FIFO priority N (1-99; root or rtprio rights); "
+    "also locks memory unless --no-mlock.",
+)
+@click.option(
+    "--mlock/--no-mlock",
+    default=None,
+    help="Lock the process's memory (mlockall) [default: with --rt-priority].",
+)
+@click.option(
+    "--cpu", type=int, default=None, metavar="N", help="Pin the emulator's loop to CPU N."
+)
 def sim_robot_cmd(
     host: str,
     allow_non_loopback: bool,
@@ -172,6 +188,9 @@ def sim_robot_cmd(
     mission_path: Path | None,
     duration: float | None,
     client_text: str | None,
+    rt_priority: int | None,
+    mlock: bool | None,
+    cpu: int | None,
 ) -> None:
     """Emulate an A1 on the low-level UDP protocol (LowCmd in, LowState out, 500 Hz), backed by
     MuJoCo (or PyBullet, --engine), for `trot run --backend udp` without a robot.
@@ -251,6 +270,15 @@ def sim_robot_cmd(
             ) from None
         except InputError as e:
             raise _Fail(str(e)) from None
+        from trotcli import rt
+
+        try:  # before the emulator binds or loads its engine; the loop is this thread
+            rt_opts = rt.from_cli(rt_priority, mlock, cpu)
+            rt.apply(rt_opts)
+        except rt.RtError as e:
+            raise _Fail(str(e)) from None
+        if rt_opts.any:
+            click.echo(f"trot: real-time: {rt_opts.describe()}", err=True)
         faults = Faults(
             loss=loss,
             loss_in=loss_in,
