@@ -87,9 +87,10 @@ def closed_loop(mission) -> tuple[float, float, float, float]:
     class Recorder(EstimatedBackend):
         def _estimated(self, s, e):
             truths.append(sim.state())  # the simulator's own, under any sensor noise
+            estimates.append(e.pos)
             return super()._estimated(s, e)
 
-    truths = []
+    truths, estimates = [], []
     inner = make_sim("pybullet", mission.robot)  # with the mission's disturbances
     sim = inner
     while hasattr(sim, "inner"):
@@ -106,7 +107,8 @@ def closed_loop(mission) -> tuple[float, float, float, float]:
     X = np.array([tracker.point(s.pos[0], s.pos[1], yaw_of(s.quat)) for s in truth])
     e = X - res.trace.X_ref
     e[:, 2] = [wrap(a) for a in e[:, 2]]
-    est_err = np.hypot(*(res.trace.pose[:, :2] - np.array([s.pos[:2] for s in truth])).T)
+    est = np.array(estimates[k0 : k0 + len(res.trace.t)])[:, :2]
+    est_err = np.hypot(*(est - np.array([s.pos[:2] for s in truth])).T)
     return (*np.abs(e).max(axis=0).tolist(), float(est_err.max()))
 
 
