@@ -30,6 +30,7 @@ import math
 import os
 import select
 import socket
+import sys
 import time
 from collections.abc import Sequence
 
@@ -73,6 +74,10 @@ LOOPBACK_ONLY_ENV = "TROT_UDP_LOOPBACK_ONLY"
 _TICK_REORDER = 1_000_000  # µs: a frame this far behind the newest is late, farther a restart
 _U32 = 1 << 32
 _HIST_BIN = 1e-6  # s, loop-period histogram resolution
+# s: how long a thread waiting for the GIL lets its holder run before asking for it. Python's
+# 5 ms default let the log's worker hold the loop up by as much after select() returned;
+# while a UdpBackend is connected the process uses this instead (put back by close()).
+GIL_SWITCH_INTERVAL = 0.0002
 
 
 class BackendError(RuntimeError):
@@ -221,6 +226,7 @@ class UdpBackend:
         self._t_slot = 0.0
         self._active_sent = False  # the last frame sent had Kp or tau in it
         self._yaw_fix = (1.0, 0.0, 0.0, 0.0)  # pose-stream yaw correction of the IMU
+        self._switch_interval: float | None = None  # Python's, while ours is in force
         self.t = 0.0  # s since reset, of the newest state
 
     # -- counters ------------------------------------------------------------------------
@@ -305,6 +311,9 @@ class UdpBackend:
         Raises :class:`BackendError` after ``connect_timeout`` s without an answer.
         """
         sock = self._require_open()
+        if self._switch_interval is None:
+            self._switch_interval = sys.getswitchinterval()
+            sys.setswitchinterval(min(self._switch_interval, GIL_SWITCH_INTERVAL))
         self._reset_counters()
         self._frame, self._t_frame, self._state = None, -math.inf, None
         self._discard_queued(sock)
@@ -397,6 +406,9 @@ class UdpBackend:
         finally:
             self._sock = None
             sock.close()
+            if self._switch_interval is not None:
+                sys.setswitchinterval(self._switch_interval)
+                self._switch_interval = None
             if isinstance(self.pose, UdpPoseSource):
                 self.pose.close()
 
