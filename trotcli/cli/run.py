@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
 import json
 import warnings
 from pathlib import Path
@@ -12,6 +11,7 @@ import click
 from trotcli.analysis.summary import format_run_summary
 from trotcli.backends import ENGINE_OF, model_info
 from trotcli.cli.common import EXIT_BAD_INPUT, EXIT_FAILED, Progress
+from trotcli.cli.live_progress import LiveProgress
 from trotcli.log.runlog import (
     OutDirError,
     check_out_dir,
@@ -276,6 +276,8 @@ def run_cmd(
                 model=model_info(be),
                 safety_mode=safety.mode,
                 robot_addr=f"{robot_ip}:{robot_port}" if backend == "udp" else "",
+                # where the trunk's pose came from, for analysis (odometry | udp:... | none)
+                pose_source=pose_source if backend == "udp" else "",
             )
         except OSError as exc:  # the folder was fine a moment ago: full, or taken away
             be.close()
@@ -344,20 +346,13 @@ def run_logged(m, be, log, *, quiet: bool = True, label: str | None = None, safe
     if stop is None:
         stop = StopFlag()
         previous = stop_on_signals(stop)
-    progress = Progress(label or m.name, enabled=None if not quiet else False)
-
-    def show(t: float, total: float) -> None:
-        try:
-            progress(t, total)
-        except OSError:  # the terminal went away (SIGHUP follows): the run must go on
-            progress.enabled = False
-
+    # drawn by a thread of its own: a terminal that blocks must not stop the loop
+    show = LiveProgress(Progress(label or m.name, enabled=None if not quiet else False))
     result = None
     try:
         result = run(m, be, progress=show, stop=stop, log=log, safety=safety)
     finally:
-        with contextlib.suppress(OSError):
-            progress.close()
+        show.close()
         try:
             stats = be.stats()
             log.event(
