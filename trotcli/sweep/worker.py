@@ -22,10 +22,9 @@ def run_cell(job: dict) -> dict:
     """Run one cell (see :meth:`trotcli.sweep.cells.Cell.job`); never raises for what the run
     does. ``status`` is the run's (done, fell, aborted, tripped), or ``error`` (it could not
     run: the message in ``error``), or ``stopped`` (a stop request came before it began)."""
-    from trotcli.analysis.fromlog import run_data
+    from trotcli.analysis.fromlog import read_run
     from trotcli.analysis.metrics import compute, flatten
     from trotcli.backends import make_sim
-    from trotcli.log import read_log
     from trotcli.log.runlog import open_run_log
     from trotcli.mission.load import load_mission
     from trotcli.runner import mission_t_zero, run
@@ -62,7 +61,7 @@ def run_cell(job: dict) -> dict:
     if res is not None:
         out.update(status=res.status, reason=res.reason, t_robot=res.t_robot)
         try:
-            out["metrics"] = flatten(compute(run_data(read_log(log_path))))
+            out["metrics"] = flatten(compute(read_run(log_path)[1]))  # the lean read, as check
         except Exception as exc:
             out.update(status="error", error=f"metrics: {type(exc).__name__}: {exc}")
     out["wall"] = time.perf_counter() - t0
