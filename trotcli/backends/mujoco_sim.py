@@ -296,10 +296,10 @@ class MujocoBackend:
             self._acc = quat_rotate((w, -x, -y, -z), (ax, ay, az))
             self._t_acc, self._v_acc = self.t, vel
         contact = [False] * 4
-        ncon = d.ncon
-        if ncon:
+        if d.ncon:
             feet, ground = self._feet, self._ground
-            for g1, g2 in d.contact.geom[:ncon].tolist():
+            # d.contact is already the ncon live contacts: no slice (3 µs of a 9 µs state)
+            for g1, g2 in d.contact.geom.tolist():
                 leg = feet.get(g2 if g1 in ground else (g1 if g2 in ground else -1))
                 if leg is not None:
                     contact[leg] = True
@@ -323,7 +323,7 @@ class MujocoBackend:
         d, m = self.d, self.m
         force = [0.0] * 4
         f6 = self._f6
-        for k, (g1, g2) in enumerate(d.contact.geom[: d.ncon].tolist()):
+        for k, (g1, g2) in enumerate(d.contact.geom.tolist() if d.ncon else ()):
             gr = self._ground
             leg = self._feet.get(g2 if g1 in gr else (g1 if g2 in gr else -1))
             if leg is not None:
