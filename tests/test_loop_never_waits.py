@@ -16,6 +16,8 @@ import zlib
 import pytest
 from mcap.stream_reader import CRCValidationError, StreamReader
 
+from trotcli.cli.common import Progress
+from trotcli.cli.live_progress import LiveProgress
 from trotcli.log import read_log
 from trotcli.log.synthetic import a1, synthetic_ticks
 from trotcli.log.writer import LogWriter
@@ -126,3 +128,36 @@ def test_the_data_section_crc_covers_the_message_indexes(tmp_path):
     raw[end - 16] ^= 0x01
     with pytest.raises(CRCValidationError):
         list(StreamReader(io.BytesIO(bytes(raw)), validate_crcs=True).records)
+
+
+def test_a_blocked_terminal_does_not_block_the_progress_calls():
+    class BlockedTerminal(Progress):
+        """A bar whose every write hangs until released (Ctrl-S in the terminal)."""
+
+        def __init__(self) -> None:
+            super().__init__("m", enabled=True)
+            self.release = threading.Event()
+            self.drawn: list[float] = []
+
+        def __call__(self, t: float, total: float) -> None:
+            self.release.wait(10)
+            self.drawn.append(t)
+
+        def close(self) -> None:
+            pass
+
+    bar = BlockedTerminal()
+    show = LiveProgress(bar)
+    perf = time.perf_counter
+    worst = 0.0
+    for k in range(200):  # 0.4 s of loop, the thread stuck in its first write all along
+        t0 = perf()
+        show(k * 0.002, 1.0)
+        worst = max(worst, perf() - t0)
+        time.sleep(0.002)
+    assert worst < BOUND
+    t0 = perf()
+    show.close(timeout=0.2)  # the end of the run does not hang on it either
+    assert perf() - t0 < 1.0
+    bar.release.set()
+    assert bar.drawn == [] or bar.drawn[0] < 0.4
