@@ -1,6 +1,8 @@
 """Benchmark: the A1 wire codec's cost, and the 500 Hz UDP loop's timing against the emulator.
 
     python benchmarks/bench_udp.py [--seconds 10] [--emulator process|thread] [--frames N]
+    python benchmarks/bench_udp.py --missions [--runs 10] [--rt-priority 80]
+    python benchmarks/bench_udp.py --faults [--rt-priority 80]
 
 1. encode + decode per frame (median µs): the client's encode_joint_command and
    decode_lowstate_fast, and the emulator's encode_lowstate_from.
@@ -10,6 +12,17 @@
    and trotting in place. Prints the loop period's error against 2 ms (median, p99 and max of
    |error|), overruns, stale cycles and the largest state age.
 
+3. ``--missions``: `trot run --backend udp` (the CLI, its log and progress thread included)
+   against `trot sim-robot`, each in its own process, on a short velocity mission: ``--runs``
+   runs idle, then as many with a CPU hog (``python -c 'while True: pass'``) on every core
+   beside them, without and with ``--rt-priority`` for both (root, or rtprio rights). Prints,
+   per setting, the loop period's median, p99 and max over all runs (from each log's
+   ``backend_stats``) and the spontaneous watchdog trips at the 30 ms default.
+4. ``--faults``: runs made to end badly, the loop's period max through each: a robot that
+   falls silent (watchdog trip, damping while stale), SIGINT mid-mission (a stop), and a path
+   mission whose motion-capture stream drops out for 150 ms (a pose trip): the error events
+   and the damping after them are where the loop once paused 35-158 ms.
+
 Not a test: these machines are shared and noisy, so read the numbers next to each other, not
 against a hard threshold.
 """
@@ -18,9 +31,13 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
+import os
+import signal
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -154,12 +171,231 @@ def loop_timing(seconds: float, where: str) -> None:
     )
 
 
+# A short velocity script with a short start-up: about 5 s of robot time, plus the damping.
+MISSION = """kind: velocity
+controller: {t_limp: 0.3, t_stand: 1.2, t_hold: 0.3}
+segments:
+  - {name: settle, duration: 0.6}
+  - {name: forward, duration: 3.0, vx: 0.4, ramp: 0.8}
+"""
+# Forwards the emulator's pose stream to the run, dropping it for DROP s once N poses passed
+# (700 at 100 Hz: after the start-up, while the line is being walked).
+RELAY = """
+import socket, sys, time
+src, dst, n_before, drop = int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3]), float(sys.argv[4])
+s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM); s.bind(("127.0.0.1", src))
+print("ready", flush=True)
+n, until = 0, None
+while True:
+    data = s.recv(2048)
+    n += 1
+    if n == n_before:
+        until = time.monotonic() + drop
+    if until is not None and time.monotonic() < until:
+        continue
+    s.sendto(data, ("127.0.0.1", dst))
+"""
+
+
+def _trot(*args: str) -> list[str]:
+    return [sys.executable, "-m", "trotcli", *args]
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind((HOST, 0))
+        return s.getsockname()[1]
+
+
+def _emulator(rt: list[str], *extra: str) -> tuple[int, subprocess.Popen]:
+    proc = subprocess.Popen(
+        _trot("sim-robot", "--host", HOST, "--port", "0", "--duration", "120", *rt, *extra),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        text=True,
+        cwd=ROOT,
+    )
+    line = proc.stdout.readline()
+    if not line.startswith("A1 emulator on "):
+        proc.kill()
+        raise SystemExit(f"the emulator did not start: {line!r}")
+    return int(line.split()[3].split(":")[1]), proc
+
+
+def _stop(proc: subprocess.Popen | None) -> None:
+    if proc is not None and proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(5)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def udp_run(
+    mission: Path,
+    out: Path,
+    rt: list[str],
+    emu_extra: tuple[str, ...] = (),
+    run_extra: tuple[str, ...] = (),
+    interrupt_at: float | None = None,
+    pose_drop: float | None = None,
+) -> dict:
+    """One `trot run --backend udp` against its own `trot sim-robot`: the run's exit code,
+    its log's backend_stats and safety trips."""
+    relay = None
+    pose_args: tuple[str, ...] = ()
+    if pose_drop is not None:
+        relay_port, run_port = _free_port(), _free_port()
+        relay = subprocess.Popen(
+            [sys.executable, "-c", RELAY, str(relay_port), str(run_port), "700", str(pose_drop)],
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+        relay.stdout.readline()
+        emu_extra = (*emu_extra, "--pose-port", str(relay_port), "--mission", str(mission))
+        pose_args = ("--pose-source", f"udp:{HOST}:{run_port}")
+    port, emu = _emulator(rt, *emu_extra)
+    before = set(out.glob("*.mcap"))
+    try:
+        cmd = _trot(
+            "run", "-q", str(mission), "--out", str(out), "--backend", "udp",
+            "--robot-ip", HOST, "--robot-port", str(port), "--local-ip", HOST,
+            "--local-port", "0", *pose_args, *rt, *run_extra,
+        )  # fmt: skip
+        env = {**os.environ, "TROT_UDP_LOOPBACK_ONLY": "1"}
+        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)
+        if interrupt_at is not None:
+            time.sleep(interrupt_at)
+            proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        _stop(emu)
+        if relay is not None:
+            relay.kill()
+            relay.wait()
+    from trotcli.log import read_log
+
+    (log,) = set(out.glob("*.mcap")) - before
+    d = read_log(log)
+    stats = next(e for e in d.events if e.kind == "backend_stats")
+    trips = [e for e in d.events if e.kind.startswith("safety.") and e.level == "error"]
+    return {
+        "exit": proc.returncode,
+        "stderr": err.decode(errors="replace").strip(),
+        "stats": json.loads(stats.text.split(":", 1)[1]),
+        "trips": [(e.kind, e.text) for e in trips],
+        "log": log,
+    }
+
+
+class Hogs:
+    """``python -c 'while True: pass'`` on every core, killed at the end."""
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+        self.procs: list[subprocess.Popen] = []
+
+    def __enter__(self) -> Hogs:
+        for _ in range(self.n):
+            self.procs.append(subprocess.Popen([sys.executable, "-c", "while True: pass"]))
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for p in self.procs:
+            p.kill()
+        for p in self.procs:
+            p.wait()
+
+
+def _summary(runs: list[dict]) -> str:
+    med = statistics.median(r["stats"]["period_median"] for r in runs)
+    p99 = max(r["stats"]["period_p99"] for r in runs)
+    p99_med = statistics.median(r["stats"]["period_p99"] for r in runs)
+    worst = max(r["stats"]["period_max"] for r in runs)
+    wd = sum(any(k == "safety.watchdog" for k, _ in r["trips"]) for r in runs)
+    over = sum(r["stats"]["overruns"] for r in runs)
+    return (
+        f"period median {med * 1e3:.3f} ms, p99 {p99_med * 1e3:.3f} ms (median of the runs; "
+        f"worst run {p99 * 1e3:.3f}), max {worst * 1e3:.2f} ms; overruns {over}; "
+        f"watchdog trips {wd}/{len(runs)}"
+    )
+
+
+def missions_bench(runs: int, priority: int | None, mission: Path | None) -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        if mission is None:
+            mission = tmp / "velocity.yaml"
+            mission.write_text(MISSION)
+        settings: list[tuple[str, int, list[str]]] = [("idle", 0, [])]
+        n = os.cpu_count() or 1
+        settings.append((f"{n} CPU hogs", n, []))
+        if priority is not None:
+            rt = ["--rt-priority", str(priority)]
+            settings += [(f"idle, --rt-priority {priority}", 0, rt)]
+            settings += [(f"{n} CPU hogs, --rt-priority {priority}", n, rt)]
+        print(
+            f"{runs} runs of {mission.name} per setting (trot run + trot sim-robot, 30 ms watchdog)"
+        )
+        for name, hogs, rt in settings:
+            out = tmp / name.replace(" ", "_")
+            out.mkdir()
+            with Hogs(hogs):
+                results = [udp_run(mission, out, rt) for _ in range(runs)]
+            print(f"  {name}: {_summary(results)}")
+            for r in results:
+                if r["trips"] or r["exit"] not in (0,):
+                    print(f"    exit {r['exit']}: {r['trips'] or r['stderr'][-200:]}")
+
+
+def faults_bench(priority: int | None) -> None:
+    rt = ["--rt-priority", str(priority)] if priority is not None else []
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        velocity = tmp / "velocity.yaml"
+        velocity.write_text(MISSION)
+        line = ROOT / "missions" / "line.yaml"
+        cases = [
+            ("silent from 3 s (watchdog trip)", velocity, {"emu_extra": ("--silent-after", "3")}),
+            ("SIGINT at 3.5 s (stop)", velocity, {"interrupt_at": 3.5}),
+            ("pose stream drops 150 ms (pose trip)", line, {"pose_drop": 0.15}),
+        ]  # fmt: skip
+        print(f"faults{', --rt-priority ' + str(priority) if rt else ''}: the loop through each")
+        for name, mission, kw in cases:
+            r = udp_run(mission, tmp, rt, **kw)
+            st = r["stats"]
+            trips = ", ".join(k for k, _ in r["trips"]) or "none"
+            print(
+                f"  {name}: exit {r['exit']}, trips {trips}; period median "
+                f"{st['period_median'] * 1e3:.3f} ms, p99 {st['period_p99'] * 1e3:.3f} ms, "
+                f"max {st['period_max'] * 1e3:.2f} ms over {st['cycles']} cycles"
+            )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seconds", type=float, default=10.0, help="loop run time (s)")
     ap.add_argument("--emulator", choices=("process", "thread"), default="process")
     ap.add_argument("--frames", type=int, default=20000, help="frames per codec timing")
+    ap.add_argument("--missions", action="store_true", help="CLI runs, idle and under CPU hogs")
+    ap.add_argument("--faults", action="store_true", help="CLI runs through trips and a stop")
+    ap.add_argument("--runs", type=int, default=10, help="runs per setting (--missions)")
+    ap.add_argument("--mission", type=Path, default=None, help="--missions: this mission")
+    ap.add_argument(
+        "--rt-priority", type=int, default=None, help="also with this SCHED_FIFO priority"
+    )
     args = ap.parse_args()
+    if args.missions or args.faults:
+        if args.missions:
+            missions_bench(args.runs, args.rt_priority, args.mission)
+        if args.faults:
+            faults_bench(None)
+            if args.rt_priority is not None:
+                faults_bench(args.rt_priority)
+        return
     for name, us in codec_us(args.frames).items():
         print(f"{name:>16}: {us:6.2f} µs/frame (median)")
     loop_timing(args.seconds, args.emulator)
