@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from trotcli.backends import make_sim, simulation_only
+from trotcli.backends import engine_robot, make_sim, simulation_only
 from trotcli.backends.base import DisturbableSim, SimError
 from trotcli.cli import main
 from trotcli.control.controller import Controller
@@ -29,7 +29,7 @@ G = 9.81
 def robot_with(sim: dict | None = None, ctrl: dict | None = None):
     """The A1 with a short start-up (stand in 0.5 s) and the given sim: overrides."""
     c = {"t_limp": 0.0, "t_stand": 0.5, "t_hold": 0.2, **(ctrl or {})}
-    base = load_robot(ROOT / "robots" / "a1.yaml")
+    base = engine_robot(load_robot(ROOT / "robots" / "a1.yaml"), "pybullet")  # Kd 5: both engines
     return with_overrides(base, Section(c, "test.yaml"), Section(sim or {}, "test.yaml"))
 
 
@@ -142,8 +142,8 @@ def _foot_slip(engine: str, friction: float) -> float:
             v6 = np.zeros(6)
             for i in range(4):
                 if st.contact[i]:
-                    body = be.m.geom_bodyid[list(be._feet)[i]]
-                    mujoco.mj_objectVelocity(be.m, be.d, mujoco.mjtObj.mjOBJ_BODY, body, v6, 0)
+                    foot = list(be._feet)[i]  # the foot sphere's centre, not the calf's origin
+                    mujoco.mj_objectVelocity(be.m, be.d, mujoco.mjtObj.mjOBJ_GEOM, foot, v6, 0)
                     slips.append(math.hypot(v6[3], v6[4]))
 
     drive(robot, 2.2, engine, u=(0.0, 0.0, 0.5), each=each)
