@@ -122,7 +122,9 @@ def test_validate_says_so_naming_the_segment(tmp_path):
 
 
 def test_a_step_to_full_speed_runs_without_a_trip_or_a_fall():
-    m = mission_from_text(STEP, "step.yaml", a1())
+    from trotcli.backends import engine_robot
+
+    m = mission_from_text(STEP, "step.yaml", engine_robot(a1(), "pybullet"))  # PyBullet's gains
     res = simulate(m)
     assert res.status == DONE, res.reason
     tr = res.trace
