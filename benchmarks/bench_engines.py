@@ -8,8 +8,11 @@ so that the shared VM's drift hits both engines alike. Prints each pair's real-t
 and the median ratio MuJoCo/PyBullet.
 
 Sim-to-sim: every ``missions/*.yaml`` checked on both engines (``trotcli.check.check_one``,
-logs under a temporary folder), one table row per mission and metric of its ``expect:``
-block: the value on PyBullet, on MuJoCo, and whether each passes.
+each engine with its own gains, as ``trot check --backend sim|mujoco`` runs it; logs under a
+temporary folder), one table row per mission and metric of its ``expect:`` block: the value on
+PyBullet, on MuJoCo, and whether each passes; then a Markdown summary, one row per mission
+(each engine's verdict and the metric closest to its bound), as in the README's "MuJoCo".
+``--pairs 0`` runs only the table, ``--no-table`` only the speed pairs.
 """
 
 from __future__ import annotations
