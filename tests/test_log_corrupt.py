@@ -84,6 +84,27 @@ def test_the_known_channel_set_is_what_the_writer_writes(run_log):
         kind = type(rec).__name__.lower() + "s"
         if kind in seen:
             seen[kind][rec.id] = rec
+    want_s = {i: s for i, s in known.trot_schemas().items() if i not in known.OPTIONAL[0]}
+    want_c = {i: c for i, c in known.trot_channels().items() if i not in known.OPTIONAL[1]}
+    assert seen["schemas"] == want_s
+    assert seen["channels"] == want_c
+
+
+def test_the_known_channel_set_covers_a_run_with_an_estimate(tmp_path):
+    """The estimator's /estimate channel, registered at the first estimate, has the id the
+    known set gives it, so a damaged record of it is rebuilt too."""
+    from trotcli.log import known
+
+    m = tmp_path / "m.yaml"
+    m.write_text("kind: velocity\nsim: {estimated_state: kf}\nsegments:\n  - {duration: 0.2}\n")
+    r = CliRunner().invoke(main, ["run", str(m), "--out", str(tmp_path / "o"), "-q"])
+    assert r.exit_code == 0, r.output
+    (log,) = (tmp_path / "o").glob("*.mcap")
+    seen = {"schemas": {}, "channels": {}}
+    for rec in Scanner(log):
+        kind = type(rec).__name__.lower() + "s"
+        if kind in seen:
+            seen[kind][rec.id] = rec
     assert seen["schemas"] == known.trot_schemas()
     assert seen["channels"] == known.trot_channels()
 
@@ -152,7 +173,9 @@ def test_one_flipped_bit_in_a_compressed_chunk_is_reported(run_log, tmp_path):
     r = cli("recover", str(bad), "-o", str(tmp_path / "rec.mcap"))
     assert r.exit_code == 1 and "complete" not in r.stdout and f"chunk at byte {at}" in r.stderr
     rec = read_log(tmp_path / "rec.mcap")  # the copy says what its source lost
-    assert rec.recovery["damaged_parts"] == "1" and rec.corrupt
+    # the chunk, and the data section's CRC over it
+    assert rec.recovery["damaged_parts"] == "2" and rec.corrupt
+    assert any("data section" in p.lower() for p in read_log(bad).problems), read_log(bad).problems
 
 
 def test_absurd_lengths_are_refused_before_anything_is_allocated(run_log, tmp_path):

@@ -27,6 +27,11 @@ def _foxglove() -> dict[str, bytes]:
     }
 
 
+# (schema ids, channel ids) a log holds only when it used them: /estimate's, registered after
+# every other channel, so their ids are fixed too
+OPTIONAL = ({8}, {10})
+
+
 @cache
 def trot_schemas() -> dict[int, Schema]:
     """Schema id -> the Schema record the writer registers under it."""
@@ -40,6 +45,8 @@ def trot_schemas() -> dict[int, Schema]:
         ("foxglove.PointCloud", "protobuf", fox["foxglove.PointCloud"]),
         (schemas.ROS_STRING[0], "ros2msg", schemas.ROS_STRING[1].encode()),
         (schemas.ROS_POSE_STAMPED[0], "ros2msg", schemas.ROS_POSE_STAMPED[1].encode()),
+        # registered at the first estimate, so only in a run whose controller saw one
+        (schemas.ESTIMATE.full_name, "protobuf", schemas.estimate_descriptor_set()),
     ]
     return {
         i: Schema(id=i, name=n, encoding=e, data=d) for i, (n, e, d) in enumerate(rows, start=1)
@@ -59,6 +66,7 @@ def trot_channels() -> dict[int, Channel]:
         (schemas.TOPIC_TF, "protobuf", 3),
         (schemas.TOPIC_TF_STATIC, "protobuf", 3),
         (schemas.TOPIC_ROBOT, "cdr", 6),
+        (schemas.TOPIC_ESTIMATE, "protobuf", 8),  # see OPTIONAL
     ]
     return {
         i: Channel(id=i, topic=t, message_encoding=e, schema_id=s, metadata={})
