@@ -21,9 +21,10 @@ topic                 schema                          encoding   when
 /pose/actual          geometry_msgs/msg/PoseStamped   cdr        every step, if finite
 /reference_path       foxglove.PointCloud             protobuf   once
 /events               foxglove.Log                    protobuf   on events; last one on close
-/tf                   foxglove.FrameTransforms        protobuf   100 Hz of robot time
+/tf                   foxglove.FrameTransforms        protobuf   50 Hz of robot time
 /tf_static            foxglove.FrameTransforms        protobuf   once, at open
 /robot_description    std_msgs/msg/String             cdr        once, at open
+/estimate             trot.Estimate                   protobuf   every tick, estimated state only
 ====================  ==============================  =========  =========================
 
 - ``trot.Tick`` (proto3): ``double t`` (s, robot time); ``repeated float`` (packed, fixed
@@ -45,6 +46,9 @@ topic                 schema                          encoding   when
 - ``/robot_description`` is the robot's URDF with each link drawn by its collision
   primitives (the original meshes are relative paths that do not travel with the log).
 - ``/events``: ``level`` DEBUG/INFO/WARNING/ERROR, ``message`` the text, ``name`` the kind.
+- ``trot.Estimate`` (proto3, only with ``sim: {estimated_state}``): ``double t``; ``repeated
+  float`` (3 or 4 each) ``pos``, ``quat``, ``vel``, ``pos_std``, ``vel_std``: what the
+  controller saw, while ``/tick``'s trunk fields stay the truth.
 - ``/pose/*`` are planar (z = 0, rotation about z) in frame ``world``; a pose containing NaN
   is left out there but kept in ``/step``.
 
