@@ -24,7 +24,7 @@ def run_cell(job: dict) -> dict:
     run: the message in ``error``), or ``stopped`` (a stop request came before it began)."""
     from trotcli.analysis.fromlog import read_run
     from trotcli.analysis.metrics import compute, flatten
-    from trotcli.backends import make_sim
+    from trotcli.backends import BACKEND_OF, make_sim, model_info
     from trotcli.log.runlog import open_run_log
     from trotcli.mission.load import load_mission
     from trotcli.runner import mission_t_zero, run
@@ -36,20 +36,24 @@ def run_cell(job: dict) -> dict:
     if stop:
         out.update(status="stopped", error=f"not run: {stop.reason}")
         return out
+    be = log = None
     try:
         m = load_mission(job["mission"], engine=job["engine"], sim_overrides=job["values"])
         log_path = Path(job["log"])
+        be = make_sim(job["engine"], m.robot, seed=job["seed"])  # first: the log records its model
         log = open_run_log(
-            log_path, m, t_zero=mission_t_zero(m), backend=job["engine"], seed=job["seed"],
+            log_path, m, t_zero=mission_t_zero(m), backend=BACKEND_OF[job["engine"]],
+            seed=job["seed"], model=model_info(be),
             sweep_cell=job["id"], sweep_values=repr(job["values"]),
         )  # fmt: skip
     except Exception as exc:  # the folder went away, the engine cannot start: this cell fails
+        if be is not None:
+            be.close()
         out["error"] = f"{type(exc).__name__}: {exc}"
         out["wall"] = time.perf_counter() - t0
         return out
     res = None
     try:
-        be = make_sim(job["engine"], m.robot, seed=job["seed"])
         try:
             res = run(m, be, log=log, stop=stop)
         finally:
