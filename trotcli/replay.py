@@ -17,6 +17,10 @@ from trotcli.robot import robot_from_dict
 from trotcli.runner import mission_t_zero, run
 
 
+class ReplayError(RuntimeError):
+    """A replay that could not finish (its log could not be written): one line, exit 1."""
+
+
 @dataclass
 class Comparison:
     identical: bool
@@ -179,6 +183,9 @@ def replay_commands(src: Path, out_dir: Path) -> Path:
         replay_of=str(src), replay="commands",
     )  # fmt: skip
     log.event(0.0, "info", f"open-loop replay of the commands in {src}", "start")
+    # behind sensor noise or latency the state returned is not the truth: log the engine's,
+    # as trot run does, so the copy compares with the original's /tick
+    true_state = getattr(be, "true_state", None)
     try:
         for i in range(n):
             cmd = JointCommand(
@@ -190,7 +197,10 @@ def replay_commands(src: Path, out_dir: Path) -> Path:
                 [int(p) for p in tk.phase[i]],
             )
             t = float(tk.t[i])
-            log.tick(t, state, cmd, tuple(tk.u[i]), tuple(tk.track_ref[i]))
+            log.tick(t, true_state() if true_state else state, cmd, tuple(tk.u[i]),
+                     tuple(tk.track_ref[i]))  # fmt: skip
+            if log.error:  # the disk filled up: what was written stays readable
+                raise ReplayError(f"{dst}: {log.error}")
             state = be.step(cmd)
         if n == len(tk):
             log.event(float(tk.t[-1]), "info", "replayed every recorded command", "end")

@@ -11,7 +11,7 @@ from trotcli.analysis.metrics import compute
 from trotcli.analysis.report import comparison_table
 from trotcli.cli.common import EXIT_BAD_INPUT, EXIT_FAILED
 from trotcli.log import LogError, read_log
-from trotcli.replay import replay_commands, replay_mission
+from trotcli.replay import ReplayError, replay_commands, replay_mission
 from trotcli.yamlfile import InputError
 
 
@@ -45,6 +45,9 @@ def replay_cmd(log: Path, commands: bool, out: Path) -> None:
             dst = replay_commands(log, out)
         else:
             dst, cmp, status = replay_mission(log, out)
+    except ReplayError as exc:  # the run failed (its log could not be written), not the input
+        click.echo(f"trot: error: {exc}", err=True)
+        raise SystemExit(EXIT_FAILED) from None
     except (LogError, InputError, ValueError, KeyError, TypeError) as exc:
         text = str(exc)
         click.echo(f"trot: error: {text if text.startswith(str(log)) else f'{log}: {text}'}"
