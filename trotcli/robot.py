@@ -43,6 +43,7 @@ def resolve_urdf(urdf: str) -> Path:
 
 LEG_NAMES = ("FR", "FL", "RR", "RL")
 JOINT_NAMES = ("hip", "thigh", "calf")
+# the checkout's robots/ (tests read it; find_robot reads the installed copy, trotcli.shipped)
 REPO_ROBOTS = Path(__file__).resolve().parents[1] / "robots"
 
 
@@ -187,33 +188,75 @@ class Robot:
     estimator: EstimatorConfig = EstimatorConfig()
 
 
-def find_robot(name: str, near: Path | None = None) -> Path:
-    """Resolve a robot name (``a1``) or path to a file.
+class RobotNotFound(FileNotFoundError):
+    """No robot file for a name; ``looked`` lists where it was sought, ``reason`` says why a
+    file that exists is not one."""
 
-    Looks at the path as given (relative to ``near``, then the working directory), then at
-    ``robots/NAME.yaml`` next to the mission's folder, in the working directory and in this
-    repository.
+    def __init__(self, name: str, looked: list[Path], reason: str = ""):
+        super().__init__(name)
+        self.name, self.looked, self.reason = name, looked, reason
+
+    def message(self) -> str:
+        if self.reason:
+            return self.reason
+        where = ", ".join(str(p) for p in self.looked)
+        return f"no robot file '{self.name}' (looked for {where})"
+
+
+def find_robot(name: str, near: Path | None = None) -> Path:
+    """Resolve a robot name (``a1``) or a path to a robot file.
+
+    A name is sought as ``robots/NAME.yaml`` in the mission file's folder (and beside it, as
+    in a checkout's missions/ and robots/), then in the working directory, then among the
+    robots installed with trot. A path (``my/a1.yaml``) is taken relative to the mission's
+    folder, then the working directory. Raises RobotNotFound, which says where it looked.
     """
-    candidates = []
+    from trotcli.shipped import shipped_dir  # deferred: robot.py is imported by the package
+
     p = Path(name)
-    if p.suffix in (".yaml", ".yml"):
-        if near is not None:
-            candidates.append(near / p)
-        candidates.append(p)
+    candidates: list[Path] = []
+    if p.suffix in (".yaml", ".yml") or p.is_absolute() or len(p.parts) > 1:
+        if p.is_absolute():
+            candidates.append(p)
+        else:
+            candidates += ([near / p] if near is not None else []) + [p]
+        for c in candidates:
+            if _is_file(c) and c.suffix not in (".yaml", ".yml"):
+                raise RobotNotFound(
+                    name,
+                    candidates,
+                    f"{c} is not a robot file (a robot file is YAML, robots/a1.yaml; or name "
+                    f"an installed robot: {', '.join(installed_robots()) or 'none'})",
+                )
     else:
         if near is not None:
             candidates += [
                 near / "robots" / f"{name}.yaml",
                 near.parent / "robots" / f"{name}.yaml",
             ]
-        candidates += [Path("robots") / f"{name}.yaml", REPO_ROBOTS / f"{name}.yaml"]
+        candidates += [Path("robots") / f"{name}.yaml", shipped_dir("robots") / f"{name}.yaml"]
+    seen: list[Path] = []
     for c in candidates:
-        try:
-            if c.is_file():
-                return c
-        except OSError:  # a name too long for the file system names no file
+        if c in seen:
             continue
-    raise FileNotFoundError(name)
+        seen.append(c)
+        if _is_file(c):
+            return c
+    raise RobotNotFound(name, seen)
+
+
+def installed_robots() -> list[str]:
+    """Names of the robots shipped with trot."""
+    from trotcli.shipped import shipped_dir
+
+    return sorted(p.stem for p in shipped_dir("robots").glob("*.yaml"))
+
+
+def _is_file(p: Path) -> bool:
+    try:
+        return p.is_file()
+    except OSError:  # a name too long for the file system names no file
+        return False
 
 
 def parse_controller(sec: Section, base: ControllerConfig | None) -> ControllerConfig:
@@ -490,11 +533,12 @@ def with_overrides(robot: Robot, controller: Section | None, sim: Section | None
 
 
 def resolve_robot(name: str, near: Path | None, field_err: InputError) -> Robot:
-    """Find and load a robot by name; ``field_err`` is raised if it cannot be found."""
+    """Find and load a robot by name; if it cannot be found, ``field_err`` is raised with
+    the reason (where find_robot looked) as its message."""
     try:
         path = find_robot(name, near)
-    except FileNotFoundError:
-        raise field_err from None
+    except RobotNotFound as exc:
+        raise InputError(field_err.path, field_err.line, field_err.field, exc.message()) from None
     return load_robot(path)
 
 

@@ -35,6 +35,7 @@ from trotcli.mission.references import (
 )
 from trotcli.mission.velocity import Segment, VelocityScript, limit_rates
 from trotcli.robot import Robot, resolve_robot, with_overrides
+from trotcli.shipped import shipped_missions
 from trotcli.yamlfile import (
     InputError,
     LineDict,
@@ -114,7 +115,7 @@ def load_mission(
     cell). A value may be a :class:`SimOverride`: an error about it then names where the value
     came from (the sweep file's line and field), not the mission file.
     """
-    path = Path(path)
+    path = find_mission(path)
     data, text = read_yaml(path)
     if not sim_overrides:
         return _load(data, text, path, robot, engine)
@@ -123,6 +124,22 @@ def load_mission(
         return _load(data, text, path, robot, engine)
     except InputError as exc:
         raise _from_override(exc, origins, path) from None
+
+
+def find_mission(path: str | Path) -> Path:
+    """``path`` itself, or, when no such file exists and it is a bare name (``lemniscate``,
+    ``lemniscate.yaml``), the shipped mission of that name (``trot missions`` lists them)."""
+    path = Path(path)
+    if len(path.parts) == 1 and path.suffix in ("", ".yaml", ".yml"):
+        try:
+            exists = path.exists()
+        except OSError:  # a name too long for the file system is not a shipped name either
+            return path
+        if not exists:
+            shipped = shipped_missions().get(path.stem if path.suffix else path.name)
+            if shipped is not None:
+                return shipped
+    return path
 
 
 @dataclass(frozen=True)
@@ -187,11 +204,7 @@ def _load(data, text: str, path: Path, given: Robot | None, engine: str | None =
         raise top.error("description", "must be text")
     kind = top.string("kind", choices=KINDS)
     robot_name = top.string("robot", "a1")
-    robot = given or resolve_robot(
-        robot_name,
-        path.parent,
-        top.error("robot", f"no robot file '{robot_name}' (looked for robots/{robot_name}.yaml)"),
-    )
+    robot = given or resolve_robot(robot_name, path.parent, top.error("robot", ""))
     if engine:
         from trotcli.backends import engine_robot  # deferred: it imports the engine's module
 
