@@ -147,10 +147,9 @@ def helper_thread() -> None:
         loop_cpu = _before.get("loop_cpu")
         fifo = _before.get("fifo")
     try:
-        if fifo:
+        # (inherited FIFO or RR without apply(): the whole process was started under chrt)
+        if fifo or os.sched_getscheduler(tid) in (os.SCHED_FIFO, os.SCHED_RR):
             os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(HELPER_PRIORITY))
-        elif os.sched_getscheduler(tid) in (os.SCHED_FIFO, os.SCHED_RR):
-            os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0))
         if cpus:
             others = cpus - {loop_cpu}
             os.sched_setaffinity(tid, others or cpus)
