@@ -2,6 +2,7 @@
 
     git worktree add /tmp/base main
     python benchmarks/ab.py /tmp/base . [--pairs 3] [--turn 50] [--log A,B] [--python A,B]
+                                        [--engine pybullet|mujoco]
 
 Runs one process per side, each from its own tree. They take turns every ``--turn`` control
 ticks, passing a token through a pipe, and each times only its own turns. A drift in the
@@ -10,7 +11,9 @@ two identical trees come out within about 3 % of each other, where back-to-back 
 by 10 % or more. ``--log yes,no`` logs side A and not side B (default: both log).
 ``--python A,B`` runs each side under its own interpreter (each with trot's dependencies
 installed; default: this one for both), e.g. ``--python .venv/bin/python,/tmp/sysvenv/bin/python``
-with the same tree twice, to compare CPython builds.
+with the same tree twice, to compare CPython builds. ``--engine mujoco`` runs both sides on
+MuJoCo (with its gains, as ``trot run --backend mujoco`` does; default PyBullet), where the
+per-tick work common to both engines is a larger share of the tick.
 Prints each pair's real-time factors and the median ratio B/A.
 """
 
@@ -26,14 +29,21 @@ import time
 from pathlib import Path
 
 
-def child(root: str, log: bool, rfd: int, wfd: int, turn: int) -> None:
+def child(root: str, log: bool, rfd: int, wfd: int, turn: int, engine: str) -> None:
     sys.path.insert(0, root)
-    from trotcli.backends.pybullet_sim import PyBulletBackend
     from trotcli.log.runlog import log_path, open_run_log
     from trotcli.mission import load_mission
     from trotcli.runner import mission_t_zero, run
 
-    mission = load_mission(Path(root) / "missions" / "lemniscate.yaml")
+    if engine == "pybullet":
+        from trotcli.backends.pybullet_sim import PyBulletBackend as Backend
+
+        mission = load_mission(Path(root) / "missions" / "lemniscate.yaml")
+    else:
+        from trotcli.backends import engine_class
+
+        Backend = engine_class(engine)
+        mission = load_mission(Path(root) / "missions" / "lemniscate.yaml", engine=engine)
     active, start, ticks = [0.0], [0.0], [0]
 
     def take() -> None:
@@ -44,7 +54,7 @@ def child(root: str, log: bool, rfd: int, wfd: int, turn: int) -> None:
         active[0] += time.perf_counter() - start[0]
         os.write(wfd, b"x")
 
-    step = PyBulletBackend.step
+    step = Backend.step
 
     def taking_turns(self, cmd):
         ticks[0] += 1
@@ -53,9 +63,9 @@ def child(root: str, log: bool, rfd: int, wfd: int, turn: int) -> None:
             take()
         return step(self, cmd)
 
-    PyBulletBackend.step = taking_turns
+    Backend.step = taking_turns
     with tempfile.TemporaryDirectory() as tmp:
-        be = PyBulletBackend(mission.robot)
+        be = Backend(mission.robot)
         w = None
         if log:
             path = log_path(Path(tmp), mission.name)
@@ -80,14 +90,14 @@ def child(root: str, log: bool, rfd: int, wfd: int, turn: int) -> None:
 
 
 def pair(
-    a: str, b: str, logs: tuple[bool, bool], turn: int, pythons: tuple[str, str]
+    a: str, b: str, logs: tuple[bool, bool], turn: int, pythons: tuple[str, str], engine: str
 ) -> tuple[float, float]:
     a2b = os.pipe()
     b2a = os.pipe()
     sides = [(a, logs[0], b2a[0], a2b[1], pythons[0]), (b, logs[1], a2b[0], b2a[1], pythons[1])]
     procs = [
         subprocess.Popen(
-            [py, __file__, "--child", root, str(int(log)), str(r), str(w), str(turn)],
+            [py, __file__, "--child", root, str(int(log)), str(r), str(w), str(turn), engine],
             pass_fds=(r, w),
             stdout=subprocess.PIPE,
             stderr=subprocess.DEVNULL,
@@ -109,8 +119,8 @@ def pair(
 
 def main() -> None:
     if len(sys.argv) > 1 and sys.argv[1] == "--child":
-        root, log, r, w, turn = sys.argv[2:7]
-        child(root, log == "1", int(r), int(w), int(turn))
+        root, log, r, w, turn, engine = sys.argv[2:8]
+        child(root, log == "1", int(r), int(w), int(turn), engine)
         return
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("a", help="source tree of side A")
@@ -119,6 +129,7 @@ def main() -> None:
     ap.add_argument("--turn", type=int, default=50, help="control ticks per turn")
     ap.add_argument("--log", default="yes,yes", help="log on side A,B: yes or no each")
     ap.add_argument("--python", default="", help="interpreter of side A,B (default: this one)")
+    ap.add_argument("--engine", default="pybullet", choices=("pybullet", "mujoco"))
     args = ap.parse_args()
     logs = tuple(v.strip() == "yes" for v in args.log.split(","))
     if len(logs) != 2:
@@ -129,11 +140,11 @@ def main() -> None:
     a, b = (str(Path(x).resolve()) for x in (args.a, args.b))
     ratios = []
     for _ in range(args.pairs):
-        ra, rb = pair(a, b, logs, args.turn, pythons)
+        ra, rb = pair(a, b, logs, args.turn, pythons, args.engine)
         ratios.append(rb / ra)
         print(f"A {ra:.2f}x  B {rb:.2f}x  B/A {rb / ra:.3f}", flush=True)
     print(
-        f"lemniscate, taking turns every {args.turn} ticks: B/A median "
+        f"{args.engine} lemniscate, taking turns every {args.turn} ticks: B/A median "
         f"{statistics.median(ratios):.3f} over {len(ratios)} pairs "
         f"(min {min(ratios):.3f}, max {max(ratios):.3f}); the real-time factors are lower "
         f"than in a run alone (each turn starts with cold caches), the ratio is the result"
