@@ -31,10 +31,11 @@ from trotcli.control.types import JointCommand, RobotState
 from trotcli.disturb import ENGINE_KEYS
 from trotcli.disturb.config import payload_inertia
 from trotcli.disturb.terrain import Ground
-from trotcli.geometry import quat_rotate
 from trotcli.robot import JOINT_NAMES, LEG_NAMES, Robot, resolve_urdf
 
 _URDF_JOINT = {"hip": "hip_joint", "thigh": "upper_joint", "calf": "lower_joint"}
+
+_NO_CONTACT = (False, False, False, False)
 
 
 def _one_line(exc: BaseException) -> str:
@@ -281,40 +282,58 @@ class MujocoBackend:
         n = 1.0 / sqrt(w * w + x * x + y * y + z * z)
         w, x, y, z = w * n, x * n, y * n, z * n
         gx, gy, gz = qvel[3:6]  # a free joint's angular velocity is in the body frame
-        # world = R(quat) · body
+        # world = R(quat) · body; the products shared by its rows taken once (same rounding)
+        xx, yy, zz = x * x, y * y, z * z
+        xy, xz, yz = x * y, x * z, y * z
+        wx, wy, wz = w * x, w * y, w * z
         ow = (
-            (1 - 2 * (y * y + z * z)) * gx + 2 * (x * y - w * z) * gy + 2 * (x * z + w * y) * gz,
-            2 * (x * y + w * z) * gx + (1 - 2 * (x * x + z * z)) * gy + 2 * (y * z - w * x) * gz,
-            2 * (x * z - w * y) * gx + 2 * (y * z + w * x) * gy + (1 - 2 * (x * x + y * y)) * gz,
+            (1.0 - 2.0 * (yy + zz)) * gx + 2.0 * (xy - wz) * gy + 2.0 * (xz + wy) * gz,
+            2.0 * (xy + wz) * gx + (1.0 - 2.0 * (xx + zz)) * gy + 2.0 * (yz - wx) * gz,
+            2.0 * (xz - wy) * gx + 2.0 * (yz + wx) * gy + (1.0 - 2.0 * (xx + yy)) * gz,
         )
         vel = (qvel[0], qvel[1], qvel[2])  # the free joint's: the trunk origin's, world frame
-        if self.t != self._t_acc:  # accelerometer, as PyBulletBackend: the mean acceleration
-            # over the last period minus gravity, in the body frame (R^T a)
-            k, vp = 1.0 / (self.t - self._t_acc), self._v_acc
+        t = self.t
+        if t != self._t_acc:  # accelerometer, as PyBulletBackend: the mean acceleration
+            # over the last period minus gravity, in the body frame: R^T a, geometry.quat_rotate
+            # by (w, -x, -y, -z) written out (a call and two tuples less, the same operations)
+            k, vp = 1.0 / (t - self._t_acc), self._v_acc
             ax, ay = (vel[0] - vp[0]) * k, (vel[1] - vp[1]) * k
             az = (vel[2] - vp[2]) * k + 9.81
-            self._acc = quat_rotate((w, -x, -y, -z), (ax, ay, az))
-            self._t_acc, self._v_acc = self.t, vel
-        contact = [False] * 4
+            nx, ny, nz = -x, -y, -z
+            tx = 2.0 * (ny * az - nz * ay)
+            ty = 2.0 * (nz * ax - nx * az)
+            tz = 2.0 * (nx * ay - ny * ax)
+            self._acc = (
+                ax + w * tx + (ny * tz - nz * ty),
+                ay + w * ty + (nz * tx - nx * tz),
+                az + w * tz + (nx * ty - ny * tx),
+            )
+            self._t_acc, self._v_acc = t, vel
         if d.ncon:
+            contact = [False] * 4
             feet, ground = self._feet, self._ground
             # d.contact is already the ncon live contacts: no slice (3 µs of a 9 µs state)
             for g1, g2 in d.contact.geom.tolist():
                 leg = feet.get(g2 if g1 in ground else (g1 if g2 in ground else -1))
                 if leg is not None:
                     contact[leg] = True
+            contact = tuple(contact)
+        else:
+            contact = _NO_CONTACT
+        # positional, in RobotState's field order (buttons 0): cheaper than keywords
         return RobotState(
-            t=self.t,
-            q=qpos[7:19],
-            dq=qvel[6:18],
-            tau=self._tau,  # a fresh list every step, never changed afterwards
-            quat=(w, x, y, z),
-            gyro=(gx, gy, gz),
-            pos=(qpos[0], qpos[1], qpos[2]),  # the free joint's frame is the trunk origin
-            vel=vel,
-            contact=tuple(contact),
-            omega_world=ow,
-            acc=self._acc,
+            t,
+            qpos[7:19],
+            qvel[6:18],
+            self._tau,  # a fresh list every step, never changed afterwards
+            (w, x, y, z),
+            (gx, gy, gz),
+            (qpos[0], qpos[1], qpos[2]),  # the free joint's frame is the trunk origin
+            vel,
+            contact,
+            ow,
+            0,
+            self._acc,
         )
 
     def foot_forces(self) -> list[float]:
