@@ -526,16 +526,19 @@ class Safety:
         kd_s *= s
         ff_s *= s
         cap = self._cap
+        ncap = -cap
         vl, kpm, kdm = self._vlim, self._kp_max, self._kd_max
+        nvl = -vl
         hold = self._hold
         mq, mdq = state.q, state.dq
         oq, odq, okp, okd, off = [], [], [], [], []
         bad: list[int] | None = None
-        for i, (q, dq, kp, kd, ff, lo, hi, m, v) in enumerate(
-            zip(cq, cdq, ckp, ckd, cff, self._q_min, self._q_max, mq, mdq, strict=True)
+        for q, dq, kp, kd, ff, lo, hi, m, v in zip(
+            cq, cdq, ckp, ckd, cff, self._q_min, self._q_max, mq, mdq, strict=True
         ):
             # x - x is 0.0 for a finite x and NaN (truthy) for NaN or ±inf.
             if (q - q) + (dq - dq) + (kp - kp) + (kd - kd) + (ff - ff):
+                i = len(oq)  # the joint's index: one entry appended per joint so far
                 if bad is None:
                     bad = []
                 bad.append(i)
@@ -547,10 +550,10 @@ class Safety:
                 continue
             # + 0.0 rather than float(): a float out whatever number came in, at a third the cost
             q = lo if q < lo else (hi if q > hi else q + 0.0)
-            dq = vl if dq > vl else (-vl if dq < -vl else dq + 0.0)
+            dq = vl if dq > vl else (nvl if dq < nvl else dq + 0.0)
             kp = (0.0 if kp < 0.0 else (kpm if kp > kpm else kp)) * kp_s
             kd = (0.0 if kd < 0.0 else (kdm if kd > kdm else kd)) * kd_s
-            ff = (cap if ff > cap else (-cap if ff < -cap else ff)) * ff_s
+            ff = (cap if ff > cap else (ncap if ff < ncap else ff)) * ff_s
             # Cap the torque predicted at the measured state, |ff + PD| <= cap, by scaling Kp
             # and Kd together: the references stay the controller's, and while the demand stays
             # beyond the cap during the hold the torque stays near it, as a saturation would.
@@ -558,17 +561,19 @@ class Safety:
             # (inf - inf, from an absurd but finite measurement) gets factor 0.
             e = kp * (q - m) + kd * (dq - v)
             top = cap - ff
-            bot = -cap - ff
+            bot = ncap - ff
             if not bot <= e <= top:
                 c = top / e if e > top else (bot / e if e < bot else 0.0)
                 kp *= c
                 kd *= c
-            hold[i] = q
             oq.append(q)
             odq.append(dq)
             okp.append(kp)
             okd.append(kd)
             off.append(ff)
+        # q_ref held for damping and zero-torque frames: this tick's, joint by joint the one
+        # sent (a damped joint's is its old hold); a copy, as the command may be changed later
+        hold[:] = oq
         if bad is not None:
             self._nonfinite(t, cmd, bad, phase)
         return JointCommand(oq, odq, okp, okd, off, phase)
