@@ -24,7 +24,7 @@ from math import tanh
 from trotcli.control.feedforward import G, gravity_model, pair_forces
 from trotcli.control.gait import PAIRS, leg_phase, step_index
 from trotcli.control.kinematics import fk_jacobian, ik, ik_velocity, jt_mul
-from trotcli.control.quintic import evaluate, quintic, smooth_step
+from trotcli.control.quintic import quintic, smooth_step
 from trotcli.control.types import LIMP, STANCE, STAND, SWING, JointCommand, RobotState
 from trotcli.robot import Robot
 
@@ -59,13 +59,16 @@ class _Plan:
         a0, a1, a2, a3, a4, a5 = self.cy
         y = a0 + tau * (a1 + tau * (a2 + tau * (a3 + tau * (a4 + tau * a5))))
         vy = a1 + tau * (2.0 * a2 + tau * (3.0 * a3 + tau * (4.0 * a4 + tau * 5.0 * a5)))
-        if self.cz is None:
+        cz = self.cz
+        if cz is None:
             return x, y, self.z, vx, vy, 0.0
-        if self.cz2 is None:
-            z, vz = evaluate(self.cz, tau)
-        else:  # swing: up over the first half, down over the second
+        if self.cz2 is not None:  # swing: up over the first half, down over the second
             half = 0.5 * self.T
-            z, vz = evaluate(self.cz, tau) if tau < half else evaluate(self.cz2, tau - half)
+            if not tau < half:
+                cz, tau = self.cz2, tau - half
+        a0, a1, a2, a3, a4, a5 = cz  # quintic.evaluate, inline
+        z = a0 + tau * (a1 + tau * (a2 + tau * (a3 + tau * (a4 + tau * a5))))
+        vz = a1 + tau * (2.0 * a2 + tau * (3.0 * a3 + tau * (4.0 * a4 + tau * 5.0 * a5)))
         return x, y, z, vx, vy, vz
 
 
@@ -275,13 +278,14 @@ class Controller:
         """Evaluate every leg's plan and turn it into q_ref, q̇_ref and the PD gains."""
         c = self.cfg
         q, dq = [0.0] * 12, [0.0] * 12
-        foot_ref = self.foot_ref
+        foot_ref, plans, geo = self.foot_ref, self.plans, self._geo
         for i in range(4):
-            x, y, z, vx, vy, vz = self.plans[i].at(t)
+            x, y, z, vx, vy, vz = plans[i].at(t)
             foot_ref[i] = (x, y, z)
             k = 3 * i
+            d, l1, l2 = geo[i]
             q[k], q[k + 1], q[k + 2], dq[k], dq[k + 1], dq[k + 2] = ik_velocity(
-                x, y, z, vx, vy, vz, *self._geo[i]
+                x, y, z, vx, vy, vz, d, l1, l2
             )
         kp, kd = [c.kp] * 12, [c.kd] * 12
         return JointCommand(q, dq, kp, kd, [0.0] * 12, phases)

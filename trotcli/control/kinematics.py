@@ -70,7 +70,18 @@ def ik_velocity(
     (ṗ_x, 0, ṗ_z), which a 2x2 solve maps to q̇1, q̇2. Zero rates where J is singular, as
     :func:`solve3` gives.
     """
-    q0, q1, q2 = ik(x, y, z, d, l1, l2)
+    # ik(x, y, z, d, l1, l2), inline (the same operations): a call less per leg at 2 kHz
+    r2 = y * y + z * z - d * d
+    pz = -sqrt(r2) if r2 > 0.0 else 0.0
+    q0 = atan2(z, y) - atan2(pz, d)
+    if q0 > pi:
+        q0 -= 2.0 * pi
+    elif q0 < -pi:
+        q0 += 2.0 * pi
+    c = (x * x + pz * pz - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
+    c = 1.0 if c > 1.0 else (-1.0 if c < -1.0 else c)
+    q2 = -acos(c)
+    q1 = atan2(-x, -pz) - atan2(l2 * sin(q2), l1 + l2 * c)
     s0, c0 = sin(q0), cos(q0)
     b = q1 + q2
     sb, cb = sin(b), cos(b)
