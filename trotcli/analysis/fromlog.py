@@ -72,21 +72,49 @@ def read_run(path, *, keep_ticks: bool = False):
     return d, rd
 
 
+#: the runner's reason for an `abort` event that the safety layer caused (trotcli.runner)
+SAFETY_TRIP = "safety trip"
+#: event kinds that end the mission part of a run: after them the robot is damped, not flown
+ENDING_KINDS = ("fall", "abort")
+
+
+def _kind_text(e) -> tuple[str, str]:
+    """(kind, text) of an event: a log's Event, or a run's event dict (RunResult.events)."""
+    if isinstance(e, dict):
+        return e.get("kind", ""), e.get("text", "")
+    return e.kind, e.text
+
+
 def status_of(events) -> str:
     """How the run ended, as its events say: ``fell``, ``tripped`` (the safety layer
     stopped it), ``aborted`` (a signal or a failure stopped it), ``done``; ``incomplete``
     when no event says (a log cut short before its end, or one whose events were lost).
     Being cut short does not change a status the log records (a run killed while damping
-    after a trip still tripped): ``LogData.cut_short`` says that, beside the status."""
+    after a trip still tripped): ``LogData.cut_short`` says that, beside the status.
+
+    The one definition: `trot analyze` (text and JSON), `trot run`'s summary, `check` and
+    `sweep` all take it from here, from a log's events or a run's (the same events)."""
     status = "incomplete"
     for e in events:
-        if e.kind == "fall":
+        kind, text = _kind_text(e)
+        if kind == "fall":
             return "fell"
-        if e.kind == "abort" and status != "tripped":
-            status = "tripped" if e.text.startswith("safety trip") else "aborted"
-        elif e.kind == "end" and status == "incomplete":
+        if kind == "abort" and status != "tripped":
+            status = "tripped" if text.startswith(SAFETY_TRIP) else "aborted"
+        elif kind == "end" and status == "incomplete":
             status = "done"
     return status
+
+
+def mission_end(events) -> float | None:
+    """Time of the first event that ended the mission part early (a fall, a trip, a stop),
+    in the events' own clock; None if the mission ran to its end. The mission's metrics
+    (a segment's distance, the mission time reached) stop there, in every verb: after it
+    the safety layer damps the robot down, and its coasting is not the mission's."""
+    for e in events:
+        if _kind_text(e)[0] in ENDING_KINDS:
+            return float(e["t"] if isinstance(e, dict) else e.t)
+    return None
 
 
 def run_data(d) -> RunData:
@@ -102,10 +130,14 @@ def run_data(d) -> RunData:
         cols = derive_ticks(tk if tk.quat is not None else np.zeros(len(tk.t), schemas.TICK.dtype))
     d.derived = {}  # held by the RunData now, as views of its mission part
     duration = float(cfg.get("duration", 0.0))
+    period = 1.0 / float(d.config.get("robot", {}).get("controller", {}).get("rate", 500.0))
     # the mission part: from mission time 0 to its end (after it, a robot is damped down);
     # ticks come in time order, so it is a slice, and every per-tick column below is a view
     # or one new array (a 1-hour log has 1.8 million ticks: each (n, 3) copy is 43 MB)
     lo, hi = t_zero - 1e-9, t_zero + duration + 1e-9
+    ended = mission_end(d.events)
+    if ended is not None:  # up to the tick that saw the fall or the trip (the event is one later)
+        hi = min(hi, ended - 0.5 * period)
     if len(tk.t) < 2 or bool(np.all(tk.t[1:] >= tk.t[:-1])):
         sel = slice(int(np.searchsorted(tk.t, lo, "left")), int(np.searchsorted(tk.t, hi, "right")))
     else:
@@ -133,7 +165,6 @@ def run_data(d) -> RunData:
     events = [
         {"t": e.t - t_zero, "level": e.level, "text": e.text, "kind": e.kind} for e in d.events
     ]
-    period = 1.0 / float(d.config.get("robot", {}).get("controller", {}).get("rate", 500.0))
     estimate = None
     if getattr(d, "estimates", None) is not None:  # the truth's columns are at hand only here
         sim = d.config.get("robot", {}).get("sim", {})

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from trotcli.analysis.fromlog import status_of
 from trotcli.analysis.metrics import RunData, compute
 from trotcli.analysis.report import format_metrics
 
@@ -16,7 +17,7 @@ def trace_data(mission, result) -> RunData:
         X_ref=tr.X_ref,
         xy=tr.pose[:, :2],
         segments=mission.script.segments if mission.script is not None else [],
-        status=result.status,
+        status=status_of(result.events),  # as analyze reads it from the log's events
         events=result.events,
         period=mission.robot.controller.dt,
         duration=mission.duration,
@@ -25,9 +26,10 @@ def trace_data(mission, result) -> RunData:
 
 def format_run_summary(mission, result, backend: str) -> str:
     rtf = result.t_robot / result.wall if result.wall > 0 else float("nan")
+    when = getattr(result, "when", "") or f"at t = {result.t_mission:.1f} s"
     head = (
         f"mission {mission.name} ({mission.kind}, {mission.duration:.1f} s) on {backend}: "
-        f"{result.status} {getattr(result, 'when', '') or f'at t = {result.t_mission:.1f} s'}, "
+        f"{status_of(result.events)} {when}, "
         f"{result.wall:.1f} s wall "
         f"({rtf:.1f}x real time)"
     )
