@@ -32,7 +32,9 @@ from trotcli.nogc import gc_paused
 from trotcli.safety import Safety, SafetyConfig
 
 DONE, FELL, ABORTED, TRIPPED = "done", "fell", "aborted", "tripped"
-POSE_TIMEOUT = 0.1  # s without a pose-stream datagram before a path mission is stopped
+# s without a pose-stream datagram before a path mission is stopped: the stream is fused into
+# the state estimator, which bridges a marker occluded for up to this long
+POSE_TIMEOUT = 0.5
 _NAN3 = (nan, nan, nan)
 
 

@@ -128,7 +128,8 @@ class Faults:
     twice. reorder: of replies held back and sent after the next one. corrupt: of replies sent
     with a wrong CRC. garbage: of cycles with an extra datagram of random bytes (1-1400 long)
     to the client. silent_after: s after the first command, stop replying for good (None:
-    never).
+    never). pose_gap: (start, duration), s after the first command: the pose stream is silent
+    for that long (a motion-capture marker occluded), then resumes.
     """
 
     loss: float = 0.0
@@ -140,9 +141,16 @@ class Faults:
     corrupt: float = 0.0
     garbage: float = 0.0
     silent_after: float | None = None
+    pose_gap: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
+        if self.pose_gap is not None:
+            g = self.pose_gap
+            if len(g) != 2 or not all(isinstance(v, int | float) and 0 <= v < 1e9 for v in g):
+                raise ValueError(f"pose_gap = {g!r}: must be (start s, duration s), both >= 0")
         for f in fields(self):
+            if f.name == "pose_gap":
+                continue
             v = getattr(self, f.name)
             if v is None and f.name in ("loss_in", "loss_out", "silent_after"):
                 continue
@@ -182,6 +190,9 @@ class Faults:
             parts.append(f"delay {self.delay_ms:g} ms")
         if self.silent_after is not None:
             parts.append(f"silent {self.silent_after:g} s after the first command")
+        if self.pose_gap is not None:
+            a, d = self.pose_gap
+            parts.append(f"pose stream silent for {d:g} s from {a:g} s after the first command")
         return ", ".join(parts) or "none"
 
 
@@ -491,7 +502,8 @@ class Emulator:
                 junk = rng.randbytes(rng.randint(1, _GARBAGE_MAX))
                 self.garbage += 1
                 self._queue_out(junk, now, reply=False)
-        if self._pose_sock is not None and self.cycles % self._pose_every == 0:
+        pose_due = self._pose_sock is not None and self.cycles % self._pose_every == 0
+        if pose_due and not self._in_pose_gap(now):
             self._publish_pose(truth)
         self._flush_outbound(time.monotonic())
 
@@ -549,6 +561,13 @@ class Emulator:
                 self.replies += reply
             except OSError:  # the client went away (ICMP), buffers full...: carry on
                 self.send_errors += 1
+
+    def _in_pose_gap(self, now: float) -> bool:
+        gap = self.faults.pose_gap
+        if gap is None or self._t_first_cmd is None:
+            return False
+        since = now - self._t_first_cmd
+        return gap[0] <= since < gap[0] + gap[1]
 
     def _publish_pose(self, s: RobotState) -> None:
         self._pose_seq += 1

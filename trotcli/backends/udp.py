@@ -49,6 +49,7 @@ from trotcli.backends.unitree_wire import (
     zero_torque_frame,
 )
 from trotcli.control.types import JointCommand, RobotState
+from trotcli.estimation.source import EstimatorPose
 from trotcli.robot import Robot
 
 __all__ = [
@@ -274,9 +275,10 @@ class UdpBackend:
             "period_max": h.max if h.n else math.nan,
             "last_error": self.last_error,
         }
-        if isinstance(self.pose, UdpPoseSource):
-            out.update(self.pose.stats())
-            out["pose_age"] = self.pose.age()
+        stream = self._stream()
+        if stream is not None:
+            out.update(stream.stats())
+            out["pose_age"] = stream.age()
         return out
 
     # -- the public interface ---------------------------------------------------------------
@@ -288,16 +290,24 @@ class UdpBackend:
     @property
     def pose_age(self) -> float:
         """s since the newest pose-stream datagram (inf without a :class:`UdpPoseSource`)."""
-        return self.pose.age() if isinstance(self.pose, UdpPoseSource) else math.inf
+        stream = self._stream()
+        return stream.age() if stream is not None else math.inf
 
     @property
     def has_pose_stream(self) -> bool:
-        return isinstance(self.pose, UdpPoseSource)
+        return self._stream() is not None
+
+    def _stream(self) -> UdpPoseSource | None:
+        """The motion-capture stream: the pose source itself, or the one an estimator fuses."""
+        if isinstance(self.pose, UdpPoseSource):
+            return self.pose
+        return getattr(self.pose, "stream", None) if isinstance(self.pose, EstimatorPose) else None
 
     def warnings(self) -> list[str]:
         """What the run should say once, at the start (e.g. that odometry drifts)."""
-        if isinstance(self.pose, LegOdometry):
-            return [self.pose.warning()]
+        if isinstance(self.pose, LegOdometry | EstimatorPose):
+            w = self.pose.warning()
+            return [w] if w else []
         if self.pose is None:
             return ["no pose source: the trunk's world position is unknown (reported as 0)"]
         return []
@@ -317,7 +327,7 @@ class UdpBackend:
         self._reset_counters()
         self._frame, self._t_frame, self._state = None, -math.inf, None
         self._discard_queued(sock)
-        pose = self.pose if isinstance(self.pose, UdpPoseSource) else None
+        pose = self._stream()
         t_begin = time.monotonic()
         self._deadline = t_begin
         while True:
@@ -333,7 +343,7 @@ class UdpBackend:
                 raise BackendError(self._connect_error(pose))
         frame = self._frame
         self._t0 = self._t_frame
-        if isinstance(self.pose, LegOdometry):
+        if isinstance(self.pose, LegOdometry | EstimatorPose):
             self.pose.reset(frame.quaternion, frame.q, start)
         self._yaw_fix = (1.0, 0.0, 0.0, 0.0)
         self._state = self._make_state(frame, self._t_frame, None, new_frame=True, new_pose=True)
@@ -409,8 +419,9 @@ class UdpBackend:
             if self._switch_interval is not None:
                 sys.setswitchinterval(self._switch_interval)
                 self._switch_interval = None
-            if isinstance(self.pose, UdpPoseSource):
-                self.pose.close()
+            stream = self._stream()
+            if stream is not None:
+                stream.close()
 
     def __enter__(self) -> UdpBackend:
         return self
@@ -539,9 +550,9 @@ class UdpBackend:
                     self._yaw_fix = yaw_quat(yaw_m - yaw_i)
                 quat = quat_mul(self._yaw_fix, quat_imu)
                 pos, vel = latest.pos, pose.velocity
-        elif isinstance(pose, LegOdometry):
+        elif isinstance(pose, LegOdometry | EstimatorPose):
             if new_frame:
-                pose.update(t, fr.q, fr.dq, quat_imu, gyro, phase, contact)
+                pose.update(t, fr.q, fr.dq, quat_imu, gyro, phase, contact, acc=fr.accelerometer)
             pos, vel, quat = pose.pos, pose.vel, pose.quat
         self.t = t
         return RobotState(

@@ -43,6 +43,10 @@ def _pose_source(spec: str, sender: str | None, robot):
         with warnings.catch_warnings():  # said once, as an event and on stderr, by run
             warnings.simplefilter("ignore", OdometryDriftWarning)
             return LegOdometry(robot)
+    if spec == "kf":
+        from trotcli.estimation.source import EstimatorPose
+
+        return EstimatorPose(robot)
     if spec == "none":
         return None
     if spec.startswith("udp:"):
@@ -53,9 +57,12 @@ def _pose_source(spec: str, sender: str | None, robot):
             raise click.BadParameter(
                 f"'{spec}': PORT must be a number", param_hint="--pose-source"
             ) from None
-        return UdpPoseSource((host or "0.0.0.0", port_n), sender=sender or None)
+        stream = UdpPoseSource((host or "0.0.0.0", port_n), sender=sender or None)
+        from trotcli.estimation.source import EstimatorPose
+
+        return EstimatorPose(robot, stream=stream)  # fused into the estimate
     raise click.BadParameter(
-        f"'{spec}': use odometry, udp:PORT or none", param_hint="--pose-source"
+        f"'{spec}': use kf, odometry, udp:PORT or none", param_hint="--pose-source"
     )
 
 
@@ -116,10 +123,11 @@ def backend_choice(choices: tuple[str, ...]):
 @click.option("--local-port", type=int, default=8080, show_default=True, help="udp")
 @click.option(
     "--pose-source",
-    default="odometry",
+    default="kf",
     show_default=True,
-    help="udp: where the trunk's world pose comes from: odometry (legs + IMU; drifts), "
-    "udp:PORT (a motion-capture stream, README 'Pose stream'), or none.",
+    help="udp: where the trunk's world pose comes from: kf (the Kalman filter: IMU + legs; "
+    "yaw drifts with the gyro's bias), odometry (legs + IMU, the older estimate; drifts more), "
+    "udp:PORT (a motion-capture stream fused into the filter, README 'Pose stream'), or none.",
 )
 @click.option("--pose-sender", default=None, help="udp: accept pose datagrams only from this IP.")
 @click.option(

@@ -113,6 +113,13 @@ def _start(text: str | None) -> tuple[float, float, float] | None:
     help="Stop replying this many s after the first command (the simulation goes on).",
 )
 @click.option(
+    "--pose-gap",
+    default=None,
+    metavar="START:DURATION",
+    help="The pose stream falls silent for DURATION s, START s after the first command "
+    "(a marker occluded).",
+)
+@click.option(
     "--pose-port",
     type=click.IntRange(1, 65535),
     default=None,
@@ -182,6 +189,7 @@ def sim_robot_cmd(
     corrupt: float,
     garbage: float,
     silent_after: float | None,
+    pose_gap: str | None,
     pose_port: int | None,
     pose_rate: float,
     start_text: str | None,
@@ -235,6 +243,17 @@ def sim_robot_cmd(
         for name, v in (("delay-ms", delay_ms), ("silent-after", silent_after)):
             if v is not None and not 0.0 <= v < 1e9:
                 raise _Fail(f"--{name} {v:g}: must be >= 0")
+        gap = None
+        if pose_gap is not None:
+            try:
+                a, _, d = pose_gap.partition(":")
+                gap = (float(a), float(d))
+                if not all(0.0 <= v < 1e9 for v in gap):
+                    raise ValueError
+            except ValueError:
+                raise _Fail(
+                    f"--pose-gap {pose_gap[:40]!r}: must be START:DURATION, s, both >= 0"
+                ) from None
         if duration is not None and not 0.0 < duration < 1e9:
             raise _Fail(f"--duration {duration:g}: must be > 0 s")
         start = _start(start_text)
@@ -289,6 +308,7 @@ def sim_robot_cmd(
             corrupt=corrupt,
             garbage=garbage,
             silent_after=silent_after,
+            pose_gap=gap,
         )
         try:
             emu = Emulator(
