@@ -138,7 +138,7 @@ def _start(text: str | None) -> tuple[float, float, float] | None:
 @click.option(
     "--mission",
     "mission_path",
-    type=click.Path(dir_okay=False, path_type=Path),
+    type=click.Path(path_type=Path),  # load_mission says what is wrong with it, in one line
     default=None,
     help="Spawn where this path mission (frame: world) starts, as `trot run` in sim would.",
 )
