@@ -18,7 +18,7 @@ import os
 import re
 import reprlib
 import stat
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -313,6 +313,7 @@ class Section:
         self.data = data
         self.line = getattr(data, "line", 0) or line
         self._seen: set[str] = set()
+        self._known: set[str] = set()  # optional fields not given (see known())
 
     # -- locating --------------------------------------------------------------------------
     def field(self, key: str) -> str:
@@ -443,12 +444,24 @@ class Section:
         lines = getattr(value, "item_lines", [self.line_of(key)] * len(value))
         return [(v, f"{self.field(key)}[{i}]", lines[i]) for i, v in enumerate(value)]
 
-    def done(self) -> None:
-        """Reject keys nobody asked for: a typo must not be silently ignored."""
+    def known(self, *keys: str) -> None:
+        """Mark ``keys`` as fields of this mapping that were not given (optional blocks read
+        only when present): done()'s "did you mean" and "known here" list them too."""
+        self._known.update(keys)
+
+    def done(self, elsewhere: Mapping[str, str] | None = None) -> None:
+        """Reject keys nobody asked for: a typo must not be silently ignored.
+
+        ``elsewhere``: fields that are not this mapping's but belong somewhere else in the
+        file (``laps`` -> ``curve.laps``), so that the error says where to move one."""
+        fields = sorted(self._seen | self._known)
         for key in self.data:
-            if key not in self._seen:
-                close = difflib.get_close_matches(key, sorted(self._seen), n=1)
-                if close:
-                    raise self.error(key, f"unknown field (did you mean '{close[0]}'?)")
-                known = ", ".join(sorted(self._seen)) or "none"
-                raise self.error(key, f"unknown field (known here: {known})")
+            if key in self._seen:
+                continue
+            if elsewhere and key in elsewhere:
+                raise self.error(key, f"does not belong here: {elsewhere[key]}")
+            close = difflib.get_close_matches(key, fields, n=1)
+            if close:
+                raise self.error(key, f"unknown field (did you mean '{close[0]}'?)")
+            known = ", ".join(fields) or "none"
+            raise self.error(key, f"unknown field (known here: {known})")

@@ -8,8 +8,10 @@ import click
 
 from trotcli.cli.common import EXIT_BAD_INPUT
 from trotcli.mission import load_mission
-from trotcli.mission.feasibility import peak_commands
+from trotcli.mission.feasibility import demands
 from trotcli.yamlfile import InputError
+
+UNITS = ("m/s", "m/s", "rad/s", "m/s^2")  # of demands(): vx, vy, omega, acceleration
 
 
 @click.command("validate")
@@ -17,8 +19,11 @@ from trotcli.yamlfile import InputError
 def validate_cmd(missions: tuple[Path, ...]) -> None:
     """Check MISSIONS (YAML files): fields, limits and, for paths, feasibility.
 
-    Prints one line per mission, and a warning line for what loading changed (a velocity
-    step ramped to the robot's acceleration limit); exit code 2 if any is bad.
+    Prints one line per mission (for a path: the peak of each limited quantity against its
+    limit, and the least margin to one), how much corner rounding cuts each waypoint, and a
+    warning line for what loading changed or doubts (a velocity step ramped to the robot's
+    acceleration limit; a path too close to a limit for the published accuracy); exit code
+    2 if any is bad.
     """
     bad = 0
     for path in missions:
@@ -30,13 +35,16 @@ def validate_cmd(missions: tuple[Path, ...]) -> None:
             continue
         line = f"ok  {path}: {m.kind}, {m.duration:.1f} s"
         if m.reference is not None:
-            peaks = peak_commands(m)
-            lim = m.robot.limits
-            line += (
-                f"; peak |vx| {peaks[0]:.2f}/{lim.vx:g} m/s, |vy| {peaks[1]:.2f}/{lim.vy:g}"
-                f" m/s, |omega| {peaks[2]:.2f}/{lim.omega:g} rad/s"
+            d = demands(m)
+            peaks = ", ".join(
+                f"|{k}| {d[k][0]:.2f}/{d[k][1]:g} {u}" for k, u in zip(d, UNITS, strict=True)
             )
+            room = {k: 1.0 - peak / lim for k, (peak, lim) in d.items()}
+            least = min(room, key=room.get)
+            line += f"; peak {peaks}; margin {room[least]:.0%} ({least})"
         click.echo(line)
+        for text in m.notes:
+            click.echo(f"    {text}")
         for text in m.warnings:
             click.echo(f"trot: warning: {text}", err=True)
     if bad:

@@ -13,7 +13,7 @@ load time, so a typo is a bad-input error naming its line, not a silently passin
 from __future__ import annotations
 
 import re
-from collections.abc import Collection
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass
 
 from trotcli.yamlfile import Section
@@ -83,13 +83,25 @@ def known_metric(name: str, kind: str, segments: Collection[str]) -> str:
     return f"unknown metric (known: {', '.join(PLAIN)}, tracking.*, velocity.*)"
 
 
-def parse_expect(sec: Section, kind: str, segments: list[str]) -> list[Expectation]:
+#: velocity stats measured over a segment's steady-state window (a pure ramp has none)
+WINDOW_STATS = ("achieved", "error", "abs_error", "rmse")
+
+
+def parse_expect(
+    sec: Section, kind: str, segments: list[str], ramps: Mapping[str, str] | None = None
+) -> list[Expectation]:
+    """The thresholds of an `expect:` block. ``ramps``: segments with no steady-state window
+    -> why; a bound on a windowed stat of one is refused (it could only fail in check)."""
     out = []
     ordered = dict.fromkeys(segments)  # in order, and one look-up per metric however many
     for name in list(sec.data):
         why = known_metric(name, kind, ordered)
         if why:
             raise sec.error(name, why)
+        if ramps and name.startswith("velocity.") and name != "velocity.drift":
+            seg, _, stat = name[len("velocity.") :].rsplit(".", 2)
+            if seg in ramps and stat in WINDOW_STATS:
+                raise sec.error(name, ramps[seg])
         raw = sec.raw(name)
         line = sec.line_of(name)
         if isinstance(raw, dict):

@@ -8,12 +8,20 @@ instead of letting the tracker's saturation silently ruin the tracking.
 
 from __future__ import annotations
 
+import copy
+from dataclasses import replace
 from math import ceil, floor, hypot, inf, isfinite
 
 from trotcli.control.tracker import Tracker
 from trotcli.yamlfile import Section
 
 DT = 0.02  # s, sampling of the check
+#: The room a path should leave to every limit (1 - peak / limit) for the README's tracking
+#: accuracy to hold. Measured (benchmarks/bench_margin.py, circles of 1.5 m on PyBullet): at
+#: the acceleration limit exactly the yaw's max |error| is 0.062 rad, outside the paper's
+#: 0.05 band; 5 % of room: 0.049; 10 %: 0.039; 20 %: 0.026.
+MARGIN_WARN = 0.10
+MARGIN_YAW_AT_LIMIT = 0.062  # rad, that circle's max |yaw error| at 0 % of room
 MAX_SAMPLES = 100_000  # what one check may cost: about half a second
 
 
@@ -112,18 +120,117 @@ def exceedances(mission) -> list[tuple[str, float, float, float, float]]:
 
 def peak_commands(mission) -> tuple[float, float, float]:
     """Largest |vx|, |vy|, |ω| the reference's feed-forward asks for along the whole path."""
+    d = demands(mission)
+    return d["vx"][0], d["vy"][0], d["omega"][0]
+
+
+def demands(mission) -> dict[str, tuple[float, float]]:
+    """Per limited quantity (vx, vy, omega, acceleration): (largest the reference asks for
+    along the whole path, the robot's limit)."""
     tracker = make_tracker(mission)
-    peaks = [0.0, 0.0, 0.0]
-    for t in sample_times(mission.reference)[0]:
+    lim = mission.robot.limits
+    peaks = {"vx": 0.0, "vy": 0.0, "omega": 0.0, "acceleration": 0.0}
+    times, skips = sample_times(mission.reference)
+    prev = None
+    for k, t in enumerate(times):
         _, _, th, xd, yd, thd = mission.reference.at(t)
         u = tracker.b_inverse(th, xd, yd, thd)
-        for i in range(3):
-            peaks[i] = max(peaks[i], abs(u[i]))
-    return peaks[0], peaks[1], peaks[2]
+        for i, name in enumerate(("vx", "vy", "omega")):
+            peaks[name] = max(peaks[name], abs(u[i]))
+        if prev is not None and k not in skips:
+            a = hypot(xd - prev[1], yd - prev[2]) / (t - prev[0])
+            peaks["acceleration"] = max(peaks["acceleration"], a)
+        prev = (t, xd, yd)
+    limits = {"vx": lim.vx, "vy": lim.vy, "omega": lim.omega, "acceleration": lim.accel}
+    return {k: (peaks[k], limits[k]) for k in peaks}
+
+
+def margins(mission) -> dict[str, float]:
+    """Per limited quantity, the fraction of its limit the reference leaves unused (1 - peak
+    / limit: 0 at the limit exactly)."""
+    return {k: 1.0 - peak / lim for k, (peak, lim) in demands(mission).items()}
+
+
+#: bisection steps for a suggestion: 2^-14 of the bracket (at most 2 x 20 checks in all)
+_BISECT = 14
+
+
+def _feasible_with(mission, path, soft: float | None = None) -> bool:
+    from trotcli.mission.references import Reference
+
+    old = mission.reference
+    yaw = old.yaw
+    if yaw.mode == "waypoints":  # the headings are placed by distance, reached at speed
+        yaw = copy.copy(yaw)
+        yaw.speed = path.speed
+    trial = copy.copy(mission)
+    trial.reference = Reference(path, yaw, old.soft_start if soft is None else soft)
+    trial.reference.transform = old.transform
+    return not exceedances(trial)
+
+
+def _edge(ok, bad: float, factor: float) -> float | None:
+    """The value nearest ``bad`` (which fails) for which ``ok`` holds, going from it by
+    ``factor`` (2: up, 1/2: down) at most six times, then bisecting; None if none does."""
+    good = bad * factor
+    for _ in range(6):
+        if ok(good):
+            break
+        bad, good = good, good * factor
+    else:
+        return None
+    for _ in range(_BISECT):
+        mid = 0.5 * (bad + good)
+        if ok(mid):
+            good = mid
+        else:
+            bad = mid
+    return good
+
+
+def suggestion(mission) -> str:
+    """What would pass: the shortest period, the largest size or the highest speed (the
+    other values as written); '' if no such change makes the path feasible."""
+    from trotcli.mission.references import Circle, Lemniscate, Polyline
+
+    path = mission.reference.path
+    out = []
+    if isinstance(path, Lemniscate | Circle):
+        key = "t_f" if isinstance(path, Lemniscate) else "period"
+        size_key, size_name = ("a", "size") if isinstance(path, Lemniscate) else ("radius",) * 2
+        period, size = getattr(path, key), getattr(path, size_key)
+
+        def ok_period(p: float) -> bool:
+            return _feasible_with(mission, replace(path, **{key: p}))
+
+        def ok_size(a: float) -> bool:
+            return _feasible_with(mission, replace(path, **{size_key: a}))
+
+        p = _edge(ok_period, period, 2.0)
+        if p is not None:
+            out.append(f"period >= {ceil(p * 10) / 10:.1f} s at this {size_name}")
+        a = _edge(ok_size, size, 0.5)  # the turn rate does not shrink with the size: may be None
+        if a is not None:
+            out.append(f"{size_name} <= {floor(a * 100) / 100:.2f} m at this period")
+    elif isinstance(path, Polyline):
+
+        def ok_speed(v: float) -> bool:
+            return _feasible_with(mission, Polyline(path.points, v, path.radius))
+
+        v = _edge(ok_speed, path.speed, 0.5)
+        if v is not None:
+            out.append(f"speed <= {floor(v * 1000) / 1000:.3f} m/s")
+    soft = mission.reference.soft_start
+    if soft > 0:  # a start (and stop) too abrupt for the acceleration limit: ramp longer
+        longer = _edge(lambda r: _feasible_with(mission, path, r), soft, 2.0)
+        if longer is not None:
+            out.append(f"soft_start >= {ceil(longer * 10) / 10:.1f} s")
+    return ", or ".join(out)
 
 
 def check_feasible(mission, top: Section) -> None:
-    """Raise an InputError naming the mission's path field if the reference is infeasible."""
+    """Raise an InputError naming the mission's path field if the reference is infeasible,
+    saying what would pass."""
     problems = exceedances(mission)
     if not problems:
         return
@@ -133,9 +240,11 @@ def check_feasible(mission, top: Section) -> None:
     others = (
         f" (also: {', '.join(p[0] for p in problems if p[0] != name)})" if len(problems) > 1 else ""
     )
+    fix = suggestion(mission)
+    fix = f"feasible: {fix}" if fix else "slow the path down or make it gentler"
     raise top.error(
         key,
         f"infeasible: the reference needs |{name}| = {value:.3f} {unit} at t = {t:.2f} s "
         f"(arc length {s:.2f} m), {value - limit:.3f} {unit} over the {mission.robot.name} "
-        f"limit {limit:g} {unit}{others}; slow the path down or make it gentler",
+        f"limit {limit:g} {unit}{others}; {fix}",
     )

@@ -20,11 +20,17 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from math import atan2, cos, degrees, pi, radians
 from pathlib import Path
 from typing import Any
 
 from trotcli.mission.expect import Expectation, parse_expect
-from trotcli.mission.feasibility import check_feasible
+from trotcli.mission.feasibility import (
+    MARGIN_WARN,
+    MARGIN_YAW_AT_LIMIT,
+    check_feasible,
+    margins,
+)
 from trotcli.mission.references import (
     Circle,
     Lemniscate,
@@ -87,6 +93,8 @@ class Mission:
     # what loading changed or doubts but does not refuse (say, a step the smoother ramps):
     # validate prints them, the runner logs them as events
     warnings: list[str] = field(default_factory=list)
+    # what validate tells besides (how much corner rounding cuts each waypoint): not doubts
+    notes: list[str] = field(default_factory=list)
 
     @property
     def duration(self) -> float:
@@ -130,16 +138,15 @@ def find_mission(path: str | Path) -> Path:
     """``path`` itself, or, when no such file exists and it is a bare name (``lemniscate``,
     ``lemniscate.yaml``), the shipped mission of that name (``trot missions`` lists them)."""
     path = Path(path)
-    if len(path.parts) == 1 and path.suffix in ("", ".yaml", ".yml"):
-        try:
-            exists = path.exists()
-        except OSError:  # a name too long for the file system is not a shipped name either
+    if len(path.parts) != 1:
+        return path
+    try:
+        if path.exists():
             return path
-        if not exists:
-            shipped = shipped_missions().get(path.stem if path.suffix else path.name)
-            if shipped is not None:
-                return shipped
-    return path
+    except OSError:  # a name too long for the file system is not a shipped name either
+        return path
+    name = path.stem if path.suffix in (".yaml", ".yml") else path.name  # forward-0.5
+    return shipped_missions().get(name, path)
 
 
 @dataclass(frozen=True)
@@ -196,8 +203,42 @@ def mission_from_text(text: str, label: str, robot: Robot) -> Mission:
     return _load(data, text, Path(label), robot)
 
 
+#: fields some kinds read, so that `laps:` at the top level says where it goes
+CURVE_FIELDS = ("type", "laps", "center", "size", "period", "radius", "direction", "start", "end")
+TRACKER_FIELDS = ("K", "c", "rate", "lead_in", "preview")
+SEGMENT_FIELDS = ("duration", "vx", "vy", "omega", "ramp")
+PATH_FIELDS = ("frame", "tracker", "soft_start", "yaw")
+CONTROLLER_FIELDS = ("rate", "t_s", "h0", "h_cl", "kp", "kd", "t_limp", "t_stand", "t_hold")
+
+
+def _elsewhere(kind: str) -> dict[str, str]:
+    """Top-level keys of another place -> where they belong, for a mission of ``kind``."""
+    out = {k: f"a field of the controller: block (controller.{k})" for k in CONTROLLER_FIELDS}
+    out.update({k: f"a field of the tracker: block (tracker.{k})" for k in TRACKER_FIELDS})
+    if kind == "velocity":
+        seg = "a field of each item of segments: (segments[0].{})"
+        out.update({k: seg.format(k) for k in SEGMENT_FIELDS})
+        for k in ("curve", "waypoints", "speed", "corner_radius", *PATH_FIELDS):
+            out[k] = "a field of path missions (kind: curve or waypoints), not of kind: velocity"
+        return out
+    out["segments"] = "a field of velocity scripts (kind: velocity), not of path missions"
+    if kind == "curve":
+        out.update({k: f"it goes inside curve: (curve.{k})" for k in CURVE_FIELDS})
+        out["speed"] = "a field of a line, inside curve: (curve.speed)"
+        out["waypoints"] = "a field of kind: waypoints missions, not of kind: curve"
+        out["corner_radius"] = out["waypoints"]
+    else:
+        out.update(
+            {k: f"a field of curve: in kind: curve missions (curve.{k})" for k in CURVE_FIELDS}
+        )
+        out["laps"] = "a field of curve: in kind: curve missions; a waypoints path runs once"
+        out["curve"] = "a field of kind: curve missions, not of kind: waypoints"
+    return out
+
+
 def _load(data, text: str, path: Path, given: Robot | None, engine: str | None = None) -> Mission:
     top = Section(data, path)
+    top.known("name", "description", "controller", "sim", "expect")
     name = _name(top, "name", path.stem)
     description = top.raw("description", "")
     if not isinstance(description, str):
@@ -213,19 +254,53 @@ def _load(data, text: str, path: Path, given: Robot | None, engine: str | None =
     sim = top.section("sim") if top.has("sim") else None
     robot = with_overrides(robot, ctrl, sim)
     mission = Mission(str(path), name, kind, description, robot, text)
+    written: dict[str, float] = {}  # each segment's ramp as the file gives it
     if kind == "velocity":
-        mission.script, mission.warnings = _velocity_script(top, robot)
+        mission.script, mission.warnings = _velocity_script(top, robot, written)
     else:
         mission.frame = top.string("frame", "world", choices=FRAMES)
         mission.tracker = _tracker(top, robot)
-        mission.reference = _reference(top, robot, kind)
+        mission.reference = _reference(top, robot, kind, mission.notes)
         _check_robot_time(top, robot, mission.tracker.lead_in, mission.reference.duration, kind)
         check_feasible(mission, top)
+        mission.warnings += _marginal(top, mission)
     if top.has("expect"):
         segs = [s.name for s in mission.script.segments] if mission.script else []
-        mission.expect = parse_expect(top.section("expect"), kind, segs)
-    top.done()
+        ramps = _pure_ramps(mission.script, written) if mission.script else {}
+        mission.expect = parse_expect(top.section("expect"), kind, segs, ramps)
+    top.done(_elsewhere(kind))
     return mission
+
+
+def _pure_ramps(script: VelocityScript, written: dict[str, float]) -> dict[str, str]:
+    """Segments whose ramp fills them (no held command, so no steady-state window) -> why."""
+    out = {}
+    for seg in script.segments:
+        if seg.held[1] - seg.held[0] <= 0.0:
+            out[seg.name] = (
+                f"segment '{seg.name}' is a ramp from start to end ({seg.ramp:g} s of ramp in "
+                f"{seg.duration:g} s"
+                + (", the acceleration limit's" if seg.ramp > written[seg.name] else "")
+                + "): it has no steady-state window, so this is never measured; bound its "
+                "distance or rise_time, or lengthen the segment"
+            )
+    return out
+
+
+def _marginal(top: Section, mission: Mission) -> list[str]:
+    """A warning when the path asks for nearly all of a limit: it validates, but the README's
+    tracking accuracy was measured with room to spare (benchmarks/bench_margin.py)."""
+    m = margins(mission)
+    name = min(m, key=m.get)
+    if m[name] >= MARGIN_WARN:
+        return []
+    key = "curve" if mission.kind == "curve" else "speed"
+    return [
+        f"{top.path}:{top.line_of(key)}: {key}: {name} within {m[name]:.0%} of the "
+        f"{mission.robot.name} limit: below {MARGIN_WARN:.0%} the README's tracking accuracy "
+        f"does not hold (the fastest circle accepted, at the limit, misses the 0.05 rad yaw "
+        f"band by {MARGIN_YAW_AT_LIMIT - 0.05:.3f} rad); give it {MARGIN_WARN:.0%} of room"
+    ]
 
 
 def _name(sec: Section, key: str, default: str) -> str:
@@ -258,7 +333,9 @@ def _check_robot_time(
         )
 
 
-def _velocity_script(top: Section, robot: Robot) -> tuple[VelocityScript, list[str]]:
+def _velocity_script(
+    top: Section, robot: Robot, written: dict[str, float]
+) -> tuple[VelocityScript, list[str]]:
     lim = robot.limits
     limits = {"vx": (lim.vx, "m/s"), "vy": (lim.vy, "m/s"), "omega": (lim.omega, "rad/s")}
     segments: list[Segment] = []
@@ -301,6 +378,7 @@ def _velocity_script(top: Section, robot: Robot) -> tuple[VelocityScript, list[s
                 raise sec.error("ramp", f"{ramp:g} s is longer than the segment ({duration:g} s)")
         sec.done()
         segments.append(Segment(name, t, duration, (u[0], u[1], u[2]), ramp, line))
+        written[name] = ramp
         t += duration
     segments, notes = limit_rates(segments, lim.accel, lim.alpha)
     warnings = [
@@ -333,6 +411,14 @@ def _tracker(top: Section, robot: Robot) -> TrackerConfig:
         K = (k, k, k)
     if any(k < 0 for k in K):
         raise sec.error("K", "gains must be >= 0")
+    zero = [axis for axis, k in zip(("x", "y", "yaw"), K, strict=True) if k == 0]
+    if zero:  # the robot then walks the feed-forward blind, and its error only grows
+        raise sec.error(
+            "K",
+            f"a gain of 0 ({', '.join(zero)}) is no feedback on that axis: the error from "
+            f"the first step grows unchecked (K: 0 ran a circle 0.29 m off); use K > 0 "
+            f"(3 is the paper's)",
+        )
     c = sec.vector("c", 2, (0.05, 0.0), unit="m", bound=MAX_OFFSET)
     step_rate = 1.0 / robot.controller.t_s
     rate = sec.number("rate", step_rate, positive=True, unit="Hz")
@@ -362,13 +448,19 @@ def _yaw(top: Section, allow_waypoints: bool) -> Yaw:
     if not top.has("yaw"):
         return Yaw("tangent")
     if isinstance(raw, str):
-        mode = top.string("yaw", choices=modes)
-        return Yaw(mode)
+        if raw not in modes:
+            raise top.error(
+                "yaw",
+                f"must be {' or '.join(modes)} (heading along the path"
+                f"{', or each waypoint[2]' if allow_waypoints else ''}) or a number (rad, a "
+                f"fixed heading: 0 faces +x, 1.5708 faces +y); got {brief(raw)}",
+            )
+        return Yaw(top.string("yaw", choices=modes))
     value = top.number("yaw", unit="rad")
     return Yaw("constant", value)
 
 
-def _reference(top: Section, robot: Robot, kind: str) -> Reference:
+def _reference(top: Section, robot: Robot, kind: str, notes: list[str]) -> Reference:
     soft = top.number("soft_start", 3.0, lo=0.0, unit="s")
     if kind == "curve":
         sec = top.section("curve")
@@ -438,6 +530,20 @@ def _reference(top: Section, robot: Robot, kind: str) -> Reference:
             f"{radius:g} m is too tight at {speed:g} m/s: turning needs at least {r_min:.3f} m "
             f"(turn rate and acceleration within 80 % of the robot's limits)",
         )
+    for i in range(1, len(pts) - 1):  # before the fillets: a reversal has none
+        turn = abs(_turn(pts[i - 1], pts[i], pts[i + 1]))
+        if turn > REVERSAL:
+            _, where, line = items[i]
+            raise InputError(
+                top.path,
+                line,
+                where,
+                f"the path doubles back here (it turns {degrees(turn):.0f}°, from heading "
+                f"towards {brief(list(pts[i]))} to heading back to {brief(list(pts[i + 1]))}): a "
+                f"trotting path cannot reverse on the spot; turn around through a waypoint off "
+                f"the line (a U-turn {2 * radius:.2f} m wide at this speed), or end the mission "
+                f"here and start another",
+            )
     path = Polyline(pts, speed, radius)
     for i in range(1, len(pts) - 1):  # each fillet must fit on the legs either side
         room = min(_dist(pts[i - 1], pts[i]) - path.cuts[i - 1], _dist(pts[i], pts[i + 1]))
@@ -451,6 +557,20 @@ def _reference(top: Section, robot: Robot, kind: str) -> Reference:
                 f"radius, but a leg is only {room:.2f} m long: move the waypoints apart or "
                 f"lower speed",
             )
+    cut = [
+        (items[i][1], radius * (1.0 / cos(0.5 * _turn(pts[i - 1], pts[i], pts[i + 1])) - 1.0))
+        for i in range(1, len(pts) - 1)
+        if path.cuts[i] > 0.0
+    ]
+    if cut:  # the rounded path passes inside each corner: say by how much
+        worst = max(c for _, c in cut)
+        listed = ", ".join(f"{w} {c:.3f} m" for w, c in cut[:MAX_WARNINGS])
+        more = f" and {len(cut) - MAX_WARNINGS} more" if len(cut) > MAX_WARNINGS else ""
+        notes.append(
+            f"{top.path}:{top.line_of('waypoints')}: waypoints: corners rounded with a "
+            f"{radius:.3f} m radius pass inside each waypoint by up to {worst:.3f} m: "
+            f"{listed}{more}"
+        )
     yaw = _yaw(top, allow_waypoints=True)
     if yaw.mode == "waypoints":
         missing = [i for i, h in enumerate(headings) if h is None]
@@ -459,6 +579,18 @@ def _reference(top: Section, robot: Robot, kind: str) -> Reference:
             raise InputError(top.path, line, where, "yaw: waypoints needs [x, y, yaw] here")
         yaw = Yaw("waypoints", headings=headings, distances=path.waypoint_s, speed=speed)
     return Reference(path, yaw, soft)
+
+
+#: rad: a turn sharper than this doubles back (the fillet's cut, r tan(turn / 2), grows
+#: without bound as the turn nears 180°: at 179° it is 115 r)
+REVERSAL = radians(179.0)
+
+
+def _turn(a, b, c) -> float:
+    """Signed heading change (rad) at ``b`` from leg a->b to leg b->c, in (-pi, pi]."""
+    h0 = atan2(b[1] - a[1], b[0] - a[0])
+    h1 = atan2(c[1] - b[1], c[0] - b[0])
+    return (h1 - h0 + pi) % (2 * pi) - pi
 
 
 def _dist(a, b) -> float:

@@ -119,6 +119,7 @@ class Polyline(Path):
     def __init__(self, points: list[tuple[float, float]], speed: float, radius: float):
         self.speed = speed
         self.points = points
+        self.radius = radius  # m, of every corner's fillet
         # pieces: ("line", p0, p1) or ("arc", centre, r, a0, sweep), each with the index of
         # the waypoint it belongs to (an arc: its corner; a line: the waypoint it starts at)
         pieces: list[tuple[tuple, int]] = []
@@ -245,6 +246,7 @@ class Reference:
     def __init__(self, path: Path, yaw: Yaw, soft_start: float = 0.0):
         self.path = path
         self.yaw = yaw
+        self.soft_start = soft_start  # as written (a changed path is ramped the same way)
         self.ramp = min(soft_start, path.duration)  # both ramps fit: each eats half its length
         # each ramp's integral of the rest-to-rest speed profile is half its length
         self.duration = path.duration + self.ramp
