@@ -91,6 +91,7 @@ class Controller:
         self._com = robot.trunk_com
         self._mg = robot.mass * G
         self._geo = [(leg.d, leg.l1, leg.l2) for leg in robot.legs]
+        self._hips = [tuple(leg.hip) for leg in robot.legs]
         self._gravity = [gravity_model(leg) for leg in robot.legs]
         jd, f = robot.joint_dynamics, c.friction_ff
         # per joint (damping, dry friction), scaled, fed forward at q̇_ref; None: off
@@ -190,38 +191,66 @@ class Controller:
     def _trot(self, t: float, state: RobotState) -> JointCommand:
         c = self.cfg
         step = step_index(t - self.t_trot0, c.t_s)
-        t_step = self.t_trot0 + step * c.t_s
+        plans = self.plans
         for i in range(4):
-            plan = self.plans[i]
+            plan = plans[i]
             if plan is None or plan.step != step:
-                self.plans[i] = self._plan(i, leg_phase(i, step), step, t_step, plan)
-        phases = [p.phase for p in self.plans]
+                t_step = self.t_trot0 + step * c.t_s
+                plans[i] = self._plan(i, leg_phase(i, step), step, t_step, plan)
+        p0, p1, p2, p3 = plans
+        phases = [p0.phase, p1.phase, p2.phase, p3.phase]
         cmd = self._track(t, phases)
-        ux, uy, uz = self._up(state.quat)
-        w = (ux * self._mg, uy * self._mg, uz * self._mg)
-        com = self._com
+        # the 500 Hz path, written out (the same operations as _up, _rel_com and jt_mul): a
+        # call, an attribute walk or a tuple less each
+        qw, qx, qy, qz = state.quat
+        mg = self._mg
+        w = (
+            2.0 * (qx * qz - qw * qy) * mg,
+            2.0 * (qy * qz + qw * qx) * mg,
+            (1.0 - 2.0 * (qx * qx + qy * qy)) * mg,
+        )
+        cx, cy, cz = self._com
         q = state.q
-        geo = self._geo
+        geo, hips = self._geo, self._hips
         stance_tau = self._stance_tau
         for a, b in PAIRS:
             if phases[a] != STANCE:
                 continue
             # feet and Jacobians at the measured joint angles, for the stance pair only
-            ma = fk_jacobian(q[3 * a], q[3 * a + 1], q[3 * a + 2], *geo[a])
-            mb = fk_jacobian(q[3 * b], q[3 * b + 1], q[3 * b + 2], *geo[b])
-            fa, fb = pair_forces(self._rel_com(a, ma[0], com), self._rel_com(b, mb[0], com), w)
-            tx, ty, tz = jt_mul(ma[1], fa)
-            stance_tau[a] = (-tx, -ty, -tz)
-            tx, ty, tz = jt_mul(mb[1], fb)
-            stance_tau[b] = (-tx, -ty, -tz)
-        cq, ctau = cmd.q, cmd.tau
+            da, l1a, l2a = geo[a]
+            db, l1b, l2b = geo[b]
+            ka, kb = 3 * a, 3 * b
+            (pax, pay, paz), ja = fk_jacobian(q[ka], q[ka + 1], q[ka + 2], da, l1a, l2a)
+            (pbx, pby, pbz), jb = fk_jacobian(q[kb], q[kb + 1], q[kb + 2], db, l1b, l2b)
+            ha, hb = hips[a], hips[b]
+            fa, fb = pair_forces(
+                (ha[0] + pax - cx, ha[1] + pay - cy, ha[2] + paz - cz),
+                (hb[0] + pbx - cx, hb[1] + pby - cy, hb[2] + pbz - cz),
+                w,
+            )
+            f0, f1, f2 = fa
+            stance_tau[a] = (
+                -(ja[0] * f0 + ja[3] * f1 + ja[6] * f2),
+                -(ja[1] * f0 + ja[4] * f1 + ja[7] * f2),
+                -(ja[2] * f0 + ja[5] * f1 + ja[8] * f2),
+            )
+            f0, f1, f2 = fb
+            stance_tau[b] = (
+                -(jb[0] * f0 + jb[3] * f1 + jb[6] * f2),
+                -(jb[1] * f0 + jb[4] * f1 + jb[7] * f2),
+                -(jb[2] * f0 + jb[5] * f1 + jb[8] * f2),
+            )
+        cq = cmd.q
         hold = c.liftoff_hold
+        gravity = self._gravity
+        tau: list[float] = []
         for i in range(4):
-            k = 3 * i
-            if phases[i] == STANCE or t - self.plans[i].t0 < hold:
-                ctau[k], ctau[k + 1], ctau[k + 2] = stance_tau[i]
+            if phases[i] == STANCE or t - plans[i].t0 < hold:
+                tau += stance_tau[i]
             else:
-                ctau[k], ctau[k + 1], ctau[k + 2] = self._gravity[i](cq[k], cq[k + 1], cq[k + 2])
+                k = 3 * i
+                tau += gravity[i](cq[k], cq[k + 1], cq[k + 2])
+        cmd.tau = tau
         return cmd
 
     def _rel_com(self, i: int, p, com):
@@ -277,15 +306,15 @@ class Controller:
     def _track(self, t: float, phases: list[int]) -> JointCommand:
         """Evaluate every leg's plan and turn it into q_ref, q̇_ref and the PD gains."""
         c = self.cfg
-        q, dq = [0.0] * 12, [0.0] * 12
+        q: list[float] = []
+        dq: list[float] = []
         foot_ref, plans, geo = self.foot_ref, self.plans, self._geo
         for i in range(4):
             x, y, z, vx, vy, vz = plans[i].at(t)
             foot_ref[i] = (x, y, z)
-            k = 3 * i
             d, l1, l2 = geo[i]
-            q[k], q[k + 1], q[k + 2], dq[k], dq[k + 1], dq[k + 2] = ik_velocity(
-                x, y, z, vx, vy, vz, d, l1, l2
-            )
+            q0, q1, q2, dq0, dq1, dq2 = ik_velocity(x, y, z, vx, vy, vz, d, l1, l2)
+            q += (q0, q1, q2)
+            dq += (dq0, dq1, dq2)
         kp, kd = [c.kp] * 12, [c.kd] * 12
         return JointCommand(q, dq, kp, kd, [0.0] * 12, phases)
