@@ -17,14 +17,13 @@ ROOT = Path(__file__).resolve().parents[1]
 MISSION = """kind: velocity
 segments:
   - {name: go, duration: 1.0, vx: 0.2, ramp: 0.4}
-  - {name: up, duration: 0.5, vx: 0.3, ramp: 0.5}
 expect:
   fell: 0
   velocity.drift: 0.05
   timing.period_median: 0.003
   velocity.go.vx.abs_error: 0.1
-  velocity.up.vx.achieved: 0.4
 """
+# (a bound on a segment the ramp fills is refused when the mission loads: tests/test_messages.py)
 
 
 def test_check_fails_each_unmeasured_bound_and_says_why(tmp_path):
@@ -40,7 +39,6 @@ def test_check_fails_each_unmeasured_bound_and_says_why(tmp_path):
     expected = {
         "velocity.drift": "not measured: no held zero command",
         "timing.period_median": "not measured: a simulated loop keeps no wall-clock timing",
-        "velocity.up.vx.achieved": "not measured: no steady window (the ramp fills the segment)",
     }
     for metric, why in expected.items():
         assert why in rows[metric] and rows[metric].rstrip().endswith("FAIL"), rows[metric]
@@ -52,7 +50,7 @@ def test_check_fails_each_unmeasured_bound_and_says_why(tmp_path):
         if "not measured" in f.get("message")
     }
     assert failures == {f"{m} = {why}, expected {m} <= {b}" for (m, why), b in
-                        zip(expected.items(), ("0.05", "0.003", "0.4"), strict=True)}  # fmt: skip
+                        zip(expected.items(), ("0.05", "0.003"), strict=True)}  # fmt: skip
 
 
 def _run(n: int = 500, pose: bool = True, path: bool = False) -> RunData:

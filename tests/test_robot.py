@@ -90,7 +90,12 @@ def _write_bad(tmp_path, src, old, new):
         ("  t_s: 0.2 ", "  t_ss: 0.2 ", "controller.t_ss", "unknown field"),
         ("  torque_limit: 33.5 ", "  torque_limit: 0 ", "joints.torque_limit", "> 0"),
         ("{hip: 0.01, thigh", "{hip: -0.01, thigh", "joints.armature.hip", ">= 0"),
-        ("thigh: 2.0, calf: 2.0}", "thigh: 2.0, calf: lots}", "joints.damping.calf", "a number"),
+        (
+            "damping: {hip: 0.01, thigh: 0.01, calf: 0.01}",
+            "damping: {hip: 0.01, thigh: 0.01, calf: lots}",
+            "joints.damping.calf",
+            "a number",
+        ),
         (
             "{hip: 0.2, thigh: 0.2, calf: 0.2}",
             "{hip: 0.2, thigh: 0.2}",
