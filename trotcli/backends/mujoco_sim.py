@@ -175,6 +175,11 @@ class MujocoBackend:
         self.ground = Ground(sim.terrain, seed)
         self.m = m = build_model(robot, self.ground)
         self.d = mujoco.MjData(m)
+        # the arrays the tick reads and writes, as views held once (each attribute of MjData
+        # is a binding call); MjData's buffers live as long as it does
+        d = self.d
+        self._qpos, self._qvel = d.qpos, d.qvel
+        self._ctrl, self._act_force = d.ctrl, d.actuator_force
         ids = []
         for leg in LEG_NAMES:
             for jn in JOINT_NAMES:
@@ -250,7 +255,7 @@ class MujocoBackend:
             bias[:, 2] = kd
             bias[:, 2] *= -1.0
             self._kp, self._kd = list(kp), list(kd)
-        self.d.ctrl[:] = [
+        self._ctrl[:] = [
             f + p_ * q_ + d_ * dq_
             for f, p_, q_, d_, dq_ in zip(cmd.tau, kp, cmd.q, kd, cmd.dq, strict=True)
         ]
@@ -263,7 +268,7 @@ class MujocoBackend:
                 mujoco.mj_step(self.m, self.d, self.substeps - 1)
         else:
             mujoco.mj_step(self.m, self.d, self.substeps)
-        self._tau = self.d.actuator_force.tolist()  # the last physics step's motor torques
+        self._tau = self._act_force.tolist()  # the last physics step's motor torques
         self._k += self.substeps
         self.t = self._k * self.dt  # a count, not a sum: exactly the controller's k * dt
         if self._viewer is not None and self._viewer.is_running():
@@ -276,8 +281,8 @@ class MujocoBackend:
 
     def state(self) -> RobotState:
         d = self.d
-        qpos = d.qpos.tolist()
-        qvel = d.qvel.tolist()
+        qpos = self._qpos.tolist()
+        qvel = self._qvel.tolist()
         w, x, y, z = qpos[3:7]
         n = 1.0 / sqrt(w * w + x * x + y * y + z * z)
         w, x, y, z = w * n, x * n, y * n, z * n
