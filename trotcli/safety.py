@@ -520,7 +520,16 @@ class Safety:
             self.trip(t, "command has not 12 joints", kind="invalid_command")
             return self._damping()
         ph = cmd.phase  # metadata for logs, but a bad code must not break a log writer
-        phase = [int(p) if p in _PHASES else LIMP for p in ph] if len(ph) == 4 else [LIMP] * 4
+        if len(ph) == 4:  # unrolled: a comprehension is a function call
+            p0, p1, p2, p3 = ph
+            phase = [
+                int(p0) if p0 in _PHASES else LIMP,
+                int(p1) if p1 in _PHASES else LIMP,
+                int(p2) if p2 in _PHASES else LIMP,
+                int(p3) if p3 in _PHASES else LIMP,
+            ]
+        else:
+            phase = [LIMP] * 4
         kp_s, kd_s, ff_s = self._scales
         kp_s *= s
         kd_s *= s
