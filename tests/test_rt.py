@@ -199,6 +199,6 @@ def test_a_udp_run_at_fifo_completes_and_logs_its_pose_source(tmp_path):
     assert r.returncode == 0, r.stderr
     assert f"trot: real-time: SCHED_FIFO priority 10, memory locked, CPU {cpu}" in r.stderr
     d = read_log(next(tmp_path.glob("*.mcap")))
-    assert d.metadata["pose_source"] == "odometry"
+    assert d.metadata["pose_source"] == "kf"  # the default
     stats = [e for e in d.events if e.kind == "backend_stats"][0]
     assert json.loads(stats.text.split(":", 1)[1])["cycles"] > 500
