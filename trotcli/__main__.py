@@ -1,3 +1,5 @@
 from trotcli.cli import main
 
-main()
+# guarded: a worker process that imports this module (spawn, forkserver) must not run the CLI
+if __name__ == "__main__":
+    main()
