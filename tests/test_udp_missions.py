@@ -178,7 +178,12 @@ def test_silence_reaches_damping_within_50_ms_of_the_watchdog_deadline(robot, mi
     assert not d.truncated  # a complete log, ending in the abort
     assert len(trip) == 1
     deadline = float(new[-1]) + 0.030  # the last new state, plus the watchdog
-    assert -0.004 <= trip[0].t - deadline <= 0.050, (trip[0].t, deadline)
+    # The watchdog measures on the backend's clock, the log's ticks on the loop's: a busy VM
+    # puts up to a few ticks between them (seen: a trip 4 ms before this estimate, the
+    # watchdog itself saying 32.1 ms of silence). The trip's own age must be the limit's.
+    silent_ms = float(trip[0].text.split("for ")[1].split(" ms")[0])
+    assert 30.0 <= silent_ms <= 80.0, trip[0].text
+    assert -0.010 <= trip[0].t - deadline <= 0.050, (trip[0].t, deadline)
     after = d.ticks.t > trip[0].t + 0.003
     assert np.all(d.ticks.kp[after] == 0.0)  # damping: no position gain
     assert np.all(d.ticks.kd[after] > 0.0)
