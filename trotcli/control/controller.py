@@ -203,8 +203,8 @@ class Controller:
         p0, p1, p2, p3 = plans
         phases = [p0.phase, p1.phase, p2.phase, p3.phase]
         cmd = self._track(t, phases)
-        # the 500 Hz path, written out (the same operations as _up, _rel_com and jt_mul): a
-        # call, an attribute walk or a tuple less each
+        # the 500 Hz path, written out (the same operations as _up, jt_mul and the feet's
+        # offsets from the COM): a call, an attribute walk or a tuple less each
         qw, qx, qy, qz = state.quat
         mg = self._mg
         w = (
@@ -255,10 +255,6 @@ class Controller:
                 tau += gravity[i](cq[k], cq[k + 1], cq[k + 2])
         cmd.tau = tau
         return cmd
-
-    def _rel_com(self, i: int, p, com):
-        hip = self.robot.legs[i].hip
-        return hip[0] + p[0] - com[0], hip[1] + p[1] - com[1], hip[2] + p[2] - com[2]
 
     def _plan(self, i: int, phase: int, step: int, t0: float, prev: _Plan | None) -> _Plan:
         """Plan leg i's next phase from where its reference is, with the latest command."""
