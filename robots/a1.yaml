@@ -19,7 +19,7 @@ geometry:
   trunk_com: [0.012731, 0.002186, 0.000515]   # m, trunk centre of mass from the trunk origin
 
 mass:
-  total: 12.458                  # kg, whole robot (the stance feed-forward's point mass)
+  total: 12.458                  # kg, whole robot (the stance feed-forward's point mass until the hold weighs it)
   # Leg links: [mass kg, centre of mass in the link frame (m)]. hip (and the URDF's tiny
   # upper_shoulder, fixed to it) rotate with q0 about the hip axis, thigh with q1 about the
   # thigh joint, calf with q2 about the knee; the foot is fixed at the calf's end.

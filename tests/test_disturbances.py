@@ -87,6 +87,47 @@ def test_payload_adds_its_weight_to_the_foot_forces(engine):
 
 
 @pytest.mark.parametrize("engine", ENGINES)
+def test_the_hold_weighs_a_payload_the_robot_file_does_not_know(engine):
+    # the stance feed-forward takes the weight the joints' torques measure during the hold, so
+    # the PD does not carry a payload (2 kg drifted a trot in place by 0.035 m/s without it)
+    def weighed(sim):
+        # the robot file's start-up: a quick stand-up leaves the joints' dry friction holding a
+        # different share of the weight (MuJoCo models it: 2-3 % either way)
+        robot = robot_with(sim, {"t_limp": 1.0, "t_stand": 2.0, "t_hold": 0.5})
+        be = make_sim(engine, robot, seed=0)
+        try:
+            ctrl = Controller(robot)
+            st = be.reset()
+            dt = robot.controller.dt
+            for k in range(int(round((ctrl.t_trot0 + 0.01) / dt))):
+                st = be.step(ctrl.tick(k * dt, st))
+            return ctrl.mass
+        finally:
+            be.close()
+
+    plain = weighed({})
+    loaded = weighed({"payload": {"mass": 2.0, "pos": [0.0, 0.0, 0.05]}})
+    assert plain == pytest.approx(12.458, rel=0.03)
+    assert loaded - plain == pytest.approx(2.0, abs=0.1)
+
+
+def test_a_controller_without_torque_readings_keeps_the_robot_files_mass():
+    # zeros are no weight: the feed-forward falls back to the robot file's mass
+    robot = robot_with()
+    ctrl = Controller(robot)
+    be = make_sim("pybullet", robot, seed=0)
+    try:
+        st = be.reset()
+        dt = robot.controller.dt
+        for k in range(int(round((ctrl.t_trot0 + 0.01) / dt))):
+            st.tau = [0.0] * 12
+            st = be.step(ctrl.tick(k * dt, st))
+    finally:
+        be.close()
+    assert ctrl.mass == robot.mass
+
+
+@pytest.mark.parametrize("engine", ENGINES)
 def test_a_kick_changes_the_trunk_velocity_by_its_speed(engine):
     # trotting in place, kicked sideways at robot time 1.0 s (0.3 s after the trot begins)
     robot = robot_with({"push": {"speed": 0.3, "direction": 90, "at": [0.3]}})

@@ -15,6 +15,13 @@ With ``friction_ff`` > 0 the joints' own viscous damping and dry friction (the r
 behind a moving reference (a motor with friction otherwise undershoots every command).
 Start-up: limp for t_limp, then a quintic from wherever the feet are to the standing pose over
 t_stand with the support force ramped in, then the trot starts with FR+RL in stance.
+
+The stance feed-forward carries the weight the robot weighed itself at during the hold (four
+feet down, at rest): the joints' measured torques, less each leg's own gravity torque, give the
+ground's force on each foot. A load the robot file does not know (a payload) is then in the
+feed-forward instead of the PD, whose deflection under it shifts the trunk over the stance
+feet at every step: 2 kg on the trunk drifted a trot in place by 0.035 m/s (README,
+"Controller").
 """
 
 from __future__ import annotations
@@ -23,13 +30,16 @@ from math import tanh
 
 from trotcli.control.feedforward import G, gravity_model, pair_forces
 from trotcli.control.gait import PAIRS, leg_phase, step_index
-from trotcli.control.kinematics import fk_jacobian, ik, ik_velocity, jt_mul
+from trotcli.control.kinematics import fk_jacobian, ik, ik_velocity, jt_mul, solve3
 from trotcli.control.quintic import quintic, smooth_step
 from trotcli.control.types import LIMP, STANCE, STAND, SWING, JointCommand, RobotState
 from trotcli.robot import Robot
 
 LIMPING, STANDING, TROTTING = "limp", "stand", "trot"
 FRICTION_EPS = 0.1  # rad/s: the dry-friction feed-forward is tanh-smoothed over this q̇_ref
+# The weighed mass is used only within this factor of the robot file's: outside it the torques
+# are not a weight (a backend that measures none reports zeros, a foot off the ground)
+WEIGH_RANGE = (0.75, 1.5)
 
 
 class _Plan:
@@ -110,6 +120,10 @@ class Controller:
         self.plans: list[_Plan | None] = [None] * 4
         self.u = (0.0, 0.0, 0.0)  # the saturated command in use
         self._stance_tau = [(0.0, 0.0, 0.0)] * 4
+        # the stance feed-forward's m g, N: the robot file's until the hold has weighed it
+        self._mg_trot = self._mg
+        self._weighed = [0.0, 0]  # sum of the measured support force (N) over the hold, ticks
+        self.mass = self.robot.mass  # kg, the weight the stance carries (for logs and tests)
         self.foot_ref = [n for n in self.nominal]  # hip frame, m (for logs and tests)
 
     # -- the command ----------------------------------------------------------------------
@@ -142,6 +156,7 @@ class Controller:
         else:
             if self.mode != TROTTING:
                 self.mode = TROTTING
+                self._use_weight()
             self.u = self.saturate(u)
             cmd = self._trot(t, state)
         fr = self._friction
@@ -183,6 +198,8 @@ class Controller:
         f = 0.25 * self._mg * sigma
         force = (ux * f, uy * f, uz * f)  # each foot carries a quarter of the weight
         meas = self._measured_feet(state)
+        if t >= t0 + c.t_stand:  # the hold: feet still, trunk at rest
+            self._weigh(state, meas, (ux, uy, uz))
         cmd = self._track(t, [STAND] * 4)
         for i in range(4):
             tx, ty, tz = jt_mul(meas[i][1], force)
@@ -190,6 +207,29 @@ class Controller:
             cmd.tau[k], cmd.tau[k + 1], cmd.tau[k + 2] = -tx, -ty, -tz
             self._stance_tau[i] = (-tx, -ty, -tz)  # the first swing lifts off from this
         return cmd
+
+    def _weigh(self, state: RobotState, meas, up) -> None:
+        """Add one tick's measured support force: the ground's force on each foot from its
+        joints' static balance, tau = G(q) - J^T F, summed and projected on world up."""
+        q, tau = state.q, state.tau
+        ux, uy, uz = up
+        total = 0.0
+        for i, (_, j) in enumerate(meas):
+            k = 3 * i
+            g0, g1, g2 = self._gravity[i](q[k], q[k + 1], q[k + 2])
+            jt = (j[0], j[3], j[6], j[1], j[4], j[7], j[2], j[5], j[8])  # J^T, row-major
+            fx, fy, fz = solve3(jt, (g0 - tau[k], g1 - tau[k + 1], g2 - tau[k + 2]))
+            total += ux * fx + uy * fy + uz * fz
+        self._weighed[0] += total
+        self._weighed[1] += 1
+
+    def _use_weight(self) -> None:
+        """The trot's stance feed-forward takes the hold's mean support force, if it is one."""
+        s, n = self._weighed
+        lo, hi = WEIGH_RANGE
+        if n and lo * self._mg <= s / n <= hi * self._mg:
+            self._mg_trot = s / n
+            self.mass = self._mg_trot / G
 
     def _trot(self, t: float, state: RobotState) -> JointCommand:
         c = self.cfg
@@ -206,7 +246,7 @@ class Controller:
         # the 500 Hz path, written out (the same operations as _up, jt_mul and the feet's
         # offsets from the COM): a call, an attribute walk or a tuple less each
         qw, qx, qy, qz = state.quat
-        mg = self._mg
+        mg = self._mg_trot
         w = (
             2.0 * (qx * qz - qw * qy) * mg,
             2.0 * (qy * qz + qw * qx) * mg,
