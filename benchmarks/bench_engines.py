@@ -5,7 +5,10 @@
 Speed: the logged lemniscate, one process per engine, taking turns every ``--turn`` control
 ticks (a token through a pipe, as ``benchmarks/ab.py`` does), each timing only its own turns,
 so that the shared VM's drift hits both engines alike. Prints each pair's real-time factors
-and the median ratio MuJoCo/PyBullet.
+and the median ratio MuJoCo/PyBullet. Each switch costs both sides a refill of their caches,
+the same time on each, which weighs more on MuJoCo's shorter tick: the ratio grows with the
+turn (README "MuJoCo"). ``--turn 0`` runs each side's whole lemniscate in one turn, the two
+alternating who starts (ABBA), a paired measurement of runs as a user runs them.
 
 Sim-to-sim: every ``missions/*.yaml`` checked on both engines (``trotcli.check.check_one``,
 each engine with its own gains, as ``trot check --backend sim|mujoco`` runs it; logs under a
@@ -52,7 +55,7 @@ def child(engine: str, rfd: int, wfd: int, turn: int) -> None:
 
     def taking_turns(self, cmd):
         ticks[0] += 1
-        if ticks[0] % turn == 0:
+        if turn > 0 and ticks[0] % turn == 0:
             give()
             take()
         return step(self, cmd)
@@ -83,8 +86,9 @@ def child(engine: str, rfd: int, wfd: int, turn: int) -> None:
             return
 
 
-def pair(turn: int) -> tuple[float, float]:
-    """(PyBullet, MuJoCo) real-time factors of one interleaved pair."""
+def pair(turn: int, mujoco_first: bool = False) -> tuple[float, float]:
+    """(PyBullet, MuJoCo) real-time factors of one interleaved pair (turn 0: each side runs its
+    whole lemniscate in one turn, then the other; ``mujoco_first`` swaps who starts)."""
     a2b, b2a = os.pipe(), os.pipe()
     sides = [("pybullet", b2a[0], a2b[1]), ("mujoco", a2b[0], b2a[1])]
     procs = [
@@ -97,7 +101,7 @@ def pair(turn: int) -> tuple[float, float]:
         )
         for e, r, w in sides
     ]
-    os.write(b2a[1], b"x")  # PyBullet goes first
+    os.write(a2b[1] if mujoco_first else b2a[1], b"x")  # who goes first
     try:
         out = []
         for p, (e, _, _) in zip(procs, sides, strict=True):
@@ -200,20 +204,26 @@ def main() -> None:
         return
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--pairs", type=int, default=3)
-    ap.add_argument("--turn", type=int, default=50, help="control ticks per turn")
+    ap.add_argument(
+        "--turn", type=int, default=50, help="control ticks per turn (0: whole runs, ABBA order)"
+    )
     ap.add_argument("--no-table", action="store_true", help="only the paired speed runs")
     ap.add_argument("--jobs", type=int, default=1, help="processes for the sim-to-sim table")
     args = ap.parse_args()
     ratios = []
-    for _ in range(max(0, args.pairs)):
-        pb, mj = pair(args.turn)
+    for k in range(max(0, args.pairs)):
+        # whole runs alternate who starts (ABBA), so a drift of the machine cancels in pairs
+        pb, mj = pair(args.turn, mujoco_first=args.turn <= 0 and k % 2 == 1)
         ratios.append(mj / pb)
         print(f"PyBullet {pb:.2f}x  MuJoCo {mj:.2f}x  MuJoCo/PyBullet {mj / pb:.3f}", flush=True)
     if ratios:
         print(
-            f"logged lemniscate, taking turns every {args.turn} ticks: MuJoCo/PyBullet median "
+            f"logged lemniscate, "
+            f"{f'taking turns every {args.turn} ticks' if args.turn > 0 else 'whole runs, ABBA'}: "
+            f"MuJoCo/PyBullet median "
             f"{statistics.median(ratios):.3f} over {len(ratios)} pairs (min {min(ratios):.3f}, "
-            f"max {max(ratios):.3f}); factors are lower than in a run alone (cold caches)",
+            f"max {max(ratios):.3f})"
+            + ("; factors are lower than in a run alone (cold caches)" if args.turn > 0 else ""),
             flush=True,
         )
     if not args.no_table:
