@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from math import asin, atan2, pi
+from math import asin, atan2, cos, pi, sin
 
 
 def rpy(quat) -> tuple[float, float, float]:
@@ -38,3 +38,20 @@ def quat_rotate(q, v) -> tuple[float, float, float]:
         vy + w * ty + (z * tx - x * tz),
         vz + w * tz + (x * ty - y * tx),
     )
+
+
+def quat_mul(a, b) -> tuple[float, float, float, float]:
+    """Hamilton product a ⊗ b."""
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return (
+        aw * bw - ax * bx - ay * by - az * bz,
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+    )
+
+
+def yaw_quat(yaw: float) -> tuple[float, float, float, float]:
+    """The rotation by ``yaw`` rad about the world z axis."""
+    return (cos(0.5 * yaw), 0.0, 0.0, sin(0.5 * yaw))

@@ -50,7 +50,7 @@ from typing import NamedTuple
 from trotcli.backends.unitree_wire import FrameError
 from trotcli.control.kinematics import fk_jacobian
 from trotcli.control.types import STANCE, STAND
-from trotcli.geometry import quat_rotate
+from trotcli.geometry import quat_mul, quat_rotate, yaw_of, yaw_quat
 from trotcli.robot import Robot
 
 __all__ = [
@@ -99,26 +99,7 @@ class OdometryDriftWarning(UserWarning):
 # --------------------------------------------------------------------------------------
 
 
-def quat_mul(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, float, float]:
-    """Hamilton product a ⊗ b."""
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return (
-        aw * bw - ax * bx - ay * by - az * bz,
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-    )
-
-
-def yaw_quat(yaw: float) -> tuple[float, float, float, float]:
-    """The rotation by ``yaw`` rad about the world z axis."""
-    return (math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw))
-
-
-def _yaw(q: Sequence[float]) -> float:
-    w, x, y, z = q
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+_yaw = yaw_of
 
 
 # --------------------------------------------------------------------------------------

@@ -38,7 +38,10 @@ import numpy as np
 from trotcli.control.kinematics import fk_jacobian
 from trotcli.control.types import STANCE, STAND
 from trotcli.estimation.base import Estimate, Sensors
+from trotcli.geometry import quat_mul as _quat_mul
 from trotcli.geometry import wrap
+from trotcli.geometry import yaw_of as _yaw
+from trotcli.geometry import yaw_quat as _yaw_quat
 from trotcli.robot import EstimatorConfig, Robot
 
 __all__ = ["LinearKalmanFilter"]
@@ -47,26 +50,6 @@ GRAVITY = 9.81  # m/s², as the simulators set it
 STAND_SETTLE = 0.3  # s, a standing-up leg's trust ramp (its foot unfolds through the air first)
 MAX_DT = 0.05  # s: over a longer gap the accelerometer is not integrated (no data in between)
 REANCHOR_GAP = 1.0  # s without a pose: the next one re-anchors instead of being filtered in
-
-
-def _quat_mul(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, float, float]:
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return (
-        aw * bw - ax * bx - ay * by - az * bz,
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-    )
-
-
-def _yaw(q: Sequence[float]) -> float:
-    w, x, y, z = q
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-
-
-def _yaw_quat(yaw: float) -> tuple[float, float, float, float]:
-    return (math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw))
 
 
 def _rot(q: Sequence[float]) -> tuple[float, ...]:
