@@ -7,6 +7,7 @@ satisfies :class:`Backend` (plus its entry in :data:`trotcli.backends.SIM_ENGINE
 
 from __future__ import annotations
 
+import os
 from typing import Any, Protocol, runtime_checkable
 
 from trotcli.control.types import JointCommand, RobotState
@@ -15,6 +16,15 @@ from trotcli.control.types import JointCommand, RobotState
 class SimError(RuntimeError):
     """A simulator cannot start: no display for --gui, a model that does not load (one line,
     for the user). Every engine raises this one class."""
+
+
+def sim_timing(robot, gui: bool) -> tuple[float, int]:
+    """A simulator's physics step (s) and its physics steps per control tick, from the robot
+    file; a window asked for without a display is a :class:`SimError` (every engine's rule)."""
+    if gui and not os.environ.get("DISPLAY"):
+        raise SimError("--gui needs a display (DISPLAY is not set); run headless instead")
+    rate = robot.sim.physics_rate
+    return 1.0 / rate, round(rate / robot.controller.rate)
 
 
 @runtime_checkable

@@ -18,7 +18,6 @@ Fixed time step, no wall clock inside the loop: a mission and a seed give one tr
 from __future__ import annotations
 
 import importlib
-import os
 import random
 import time
 from math import cos, sin, sqrt
@@ -26,7 +25,7 @@ from math import cos, sin, sqrt
 import mujoco
 import numpy as np
 
-from trotcli.backends.base import SimError
+from trotcli.backends.base import SimError, sim_timing
 from trotcli.control.types import JointCommand, RobotState
 from trotcli.disturb import ENGINE_KEYS
 from trotcli.disturb.config import payload_inertia
@@ -168,10 +167,7 @@ class MujocoBackend:
         self.realtime = realtime or gui
         self.seed = seed
         sim = robot.sim
-        self.dt = 1.0 / sim.physics_rate
-        self.substeps = round(sim.physics_rate / robot.controller.rate)
-        if gui and not os.environ.get("DISPLAY"):
-            raise SimError("--gui needs a display (DISPLAY is not set); run headless instead")
+        self.dt, self.substeps = sim_timing(robot, gui)
         self.ground = Ground(sim.terrain, seed)
         self.m = m = build_model(robot, self.ground)
         self.d = mujoco.MjData(m)

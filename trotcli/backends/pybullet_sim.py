@@ -44,7 +44,7 @@ with _quiet_native_output():  # the module prints its build time when imported
 import pybullet_data  # noqa: E402
 from pybullet_utils.bullet_client import BulletClient  # noqa: E402
 
-from trotcli.backends.base import SimError  # noqa: E402  (every engine's; importable from here)
+from trotcli.backends.base import SimError, sim_timing  # noqa: E402  (SimError: every engine's; importable from here)
 from trotcli.backends.merged_urdf import add_payload, merged_urdf  # noqa: E402
 from trotcli.control.types import JointCommand, RobotState  # noqa: E402
 from trotcli.disturb import ENGINE_KEYS  # noqa: E402
@@ -75,10 +75,7 @@ class PyBulletBackend:
         self.realtime = realtime or gui
         self.seed = seed
         sim = robot.sim
-        self.dt = 1.0 / sim.physics_rate
-        self.substeps = round(sim.physics_rate / robot.controller.rate)
-        if gui and not os.environ.get("DISPLAY"):
-            raise SimError("--gui needs a display (DISPLAY is not set); run headless instead")
+        self.dt, self.substeps = sim_timing(robot, gui)
         with _quiet_native_output():  # PyBullet prints its build banner on connect
             self.p = BulletClient(connection_mode=pybullet.GUI if gui else pybullet.DIRECT)
         if self.p._client < 0:
