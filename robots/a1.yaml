@@ -58,6 +58,11 @@ controller:
   t_hold: 0.5                    # s, stand still before the first step (the trunk settles)
   liftoff_hold: 0.005            # s, a swing leg keeps its stance feed-forward this long
   friction_ff: 1.0               # fraction of joints.damping/frictionloss fed forward at q̇_ref (PyBullet: 0, none modelled)
+  # Push recovery (README, "Controller"): feedback on the trunk's measured velocity error v - U
+  velocity_gain: 10.0            # 1/s, the stance pair adds the force m·k·(U - v) (horizontal, body frame)
+  yaw_damping: 40.0              # N·m·s/rad, the stance pair adds the yaw moment -D·(ω - ω_U)
+  step_gain: 0.15                # s, a swing foot lands k·(v - U) further along the velocity error...
+  step_deadband: 0.05            # m/s, ...less this much of it: the gait's own ripple moves no foot
 
 command_limits:                  # the controller saturates U = (vx, vy, omega) to these
   vx: 1.0                        # m/s

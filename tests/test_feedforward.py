@@ -14,9 +14,9 @@ def _skew(r):
     return np.array([[0, -z, y], [z, 0, -x], [-y, x, 0]])
 
 
-def _pinv_forces(ri, rj, w):
+def _pinv_forces(ri, rj, w, m=(0.0, 0.0, 0.0)):
     a = np.block([[np.eye(3), np.eye(3)], [_skew(ri), _skew(rj)]])
-    b = np.concatenate([w, np.zeros(3)])
+    b = np.concatenate([w, m])
     f = np.linalg.pinv(a) @ b
     return f[:3], f[3:]
 
@@ -33,6 +33,31 @@ def test_pair_forces_equal_the_pseudo_inverse_solution():
         fi, fj = pair_forces(tuple(ri), tuple(rj), tuple(w))
         ei, ej = _pinv_forces(ri, rj, w)
         assert np.allclose(fi, ei, atol=1e-8) and np.allclose(fj, ej, atol=1e-8)
+
+
+def test_pair_forces_with_a_moment_equal_the_pseudo_inverse_solution():
+    """b = (w, m): the yaw damping's moment and the velocity feedback's horizontal force."""
+    rng = np.random.default_rng(2)
+    for _ in range(2000):
+        ri = np.array([0.18, -0.13, -0.3]) + rng.uniform(-0.1, 0.1, 3)
+        rj = np.array([-0.18, 0.13, -0.3]) + rng.uniform(-0.1, 0.1, 3)
+        w = np.array([0.0, 0.0, 122.0]) + rng.uniform(-40.0, 40.0, 3)
+        m = rng.uniform(-20.0, 20.0, 3)
+        fi, fj = pair_forces(tuple(ri), tuple(rj), tuple(w), tuple(m))
+        ei, ej = _pinv_forces(ri, rj, w, m)
+        assert np.allclose(fi, ei, atol=1e-8) and np.allclose(fj, ej, atol=1e-8)
+
+
+def test_a_yaw_moment_is_made_exactly_and_leaves_the_support_force():
+    """A moment about the vertical is in range(A) for feet apart: the pair makes all of it with
+    opposite horizontal forces, and the total force is still w."""
+    ri, rj = (0.18, -0.13, -0.3), (-0.18, 0.13, -0.3)
+    fi, fj = pair_forces(ri, rj, (0.0, 0.0, 122.0), (0.0, 0.0, 10.0))
+    f = np.add(fi, fj)
+    moment = np.cross(ri, fi) + np.cross(rj, fj)
+    assert np.allclose(f, (0.0, 0.0, 122.0), atol=1e-9)
+    assert np.allclose(moment, (0.0, 0.0, 10.0), atol=1e-9)
+    assert fi[0] * fj[0] < 0.0 and fi[1] * fj[1] < 0.0  # a couple, not a push
 
 
 def test_pair_forces_carry_the_weight_when_the_com_is_between_the_feet():

@@ -123,6 +123,11 @@ def _write_bad(tmp_path, src, old, new):
             "width",
         ),
         ("  friction_ff: ", "  friction_ff: 1.5 #", "controller.friction_ff", "<= 1"),
+        ("  velocity_gain: ", "  velocity_gain: -10 #", "controller.velocity_gain", ">= 0"),
+        ("  yaw_damping: ", "  yaw_damping: 500 #", "controller.yaw_damping", "<= 200"),
+        ("  step_gain: ", "  step_gain: fast #", "controller.step_gain", "a number"),
+        ("  step_deadband: ", "  step_deadband: 2 #", "controller.step_deadband", "<= 1"),
+        ("  step_gain: ", "  step_gains: 0.1 #", "controller.step_gains", "did you mean"),
     ],
 )
 def test_bad_robot_files_name_the_line_and_field(tmp_path, robot, old, new, field, needle):
@@ -159,6 +164,8 @@ def test_the_new_fields_survive_a_logs_config(robot):
     d = json.loads(json.dumps(dataclasses.asdict(robot)))
     assert robot_from_dict(d) == robot
     old = {k: v for k, v in d.items() if k not in ("joint_dynamics", "foot_contact")}
-    old["controller"] = {k: v for k, v in d["controller"].items() if k != "friction_ff"}
-    back = robot_from_dict(old)  # a log written before the fields existed
-    assert back.joint_dynamics is None and back.controller.friction_ff == 0.0
+    new = ("friction_ff", "velocity_gain", "yaw_damping", "step_gain", "step_deadband")
+    old["controller"] = {k: v for k, v in d["controller"].items() if k not in new}
+    back = robot_from_dict(old)  # a log written before the fields existed: they were all off
+    assert back.joint_dynamics is None
+    assert all(getattr(back.controller, k) == 0.0 for k in new)

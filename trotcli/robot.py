@@ -82,6 +82,12 @@ class ControllerConfig:
     # fraction of the joints' damping and friction (joints.*) fed forward at q̇_ref; the
     # default only for logs written before the field existed
     friction_ff: float = 0.0
+    # Feedback on the trunk's measured velocity (README "Controller", push recovery); the
+    # defaults (off) only for logs written before the fields existed
+    velocity_gain: float = 0.0  # 1/s, stance force m·k·(U - v) on the horizontal velocity
+    yaw_damping: float = 0.0  # N·m·s/rad, stance moment -D·(ω - ω_U) about the vertical
+    step_gain: float = 0.0  # s, a swing foot lands k·(v - U) further along the velocity error
+    step_deadband: float = 0.0  # m/s, ... less this much of the error (the gait's own ripple)
 
     @property
     def dt(self) -> float:
@@ -278,6 +284,10 @@ def parse_controller(sec: Section, base: ControllerConfig | None) -> ControllerC
         t_hold=get("t_hold", lo=0.0, unit="s"),
         liftoff_hold=get("liftoff_hold", lo=0.0, unit="s"),
         friction_ff=get("friction_ff", lo=0.0, hi=1.0),
+        velocity_gain=get("velocity_gain", lo=0.0, hi=50.0, unit="1/s"),
+        yaw_damping=get("yaw_damping", lo=0.0, hi=200.0, unit="N·m·s/rad"),
+        step_gain=get("step_gain", lo=0.0, hi=0.5, unit="s"),
+        step_deadband=get("step_deadband", lo=0.0, hi=1.0, unit="m/s"),
     )
     sec.done()
     if cfg.h_cl >= cfg.h0:

@@ -5,11 +5,18 @@ the latest command U) -> exact IK -> q_ref, and q̇_ref = J⁻¹ ẋ_ref; the fe
 the stance pair's static-equilibrium ground reaction (τ = -Jᵀ F) or the swing leg's gravity
 torque; the gains are the same PD on every joint. The receiver closes the PD.
 
-Two deliberate departures from the paper, both measured (README, "Controller"):
+Three deliberate departures from the paper, all measured (README, "Controller"):
 - turning moves every foot by the rigid-body displacement of its hip, (v + ω × r)·t_s, instead
   of adding ω·t_s to the rear legs only, which pivots the body about the front feet;
 - stance moves the foot at constant velocity and the swing lands with that velocity
-  (ground-speed matching), so the body is not asked to stop and restart at every step.
+  (ground-speed matching), so the body is not asked to stop and restart at every step;
+- the trunk's measured velocity is fed back (the paper's controller is open loop below the
+  tracker, which corrects once a step): the stance pair's eq. 6 asks for m·k_v·(U - v) on top
+  of m g and for a yaw moment D·(ω_U - ω), and each swing foot lands k_s·(v - U) further along
+  the velocity error beyond a deadband. A 0.3 m/s kick otherwise yawed the trunk by 0.1 rad and
+  moved it 55 mm on the lemniscate. A pair can brake the trunk only along its diagonal (no
+  pair of foot forces makes a moment about the line between the feet); across it only where
+  the next pair lands can, hence the foot placement.
 With ``friction_ff`` > 0 the joints' own viscous damping and dry friction (the robot file's
 ``joints.damping`` and ``frictionloss``) are fed forward at q̇_ref, so the PD does not lag
 behind a moving reference (a motor with friction otherwise undershoots every command).
@@ -26,7 +33,7 @@ feet at every step: 2 kg on the trunk drifted a trot in place by 0.035 m/s (READ
 
 from __future__ import annotations
 
-from math import tanh
+from math import sqrt, tanh
 
 from trotcli.control.feedforward import G, gravity_model, pair_forces
 from trotcli.control.gait import PAIRS, leg_phase, step_index
@@ -122,6 +129,8 @@ class Controller:
         self._stance_tau = [(0.0, 0.0, 0.0)] * 4
         # the stance feed-forward's m g, N: the robot file's until the hold has weighed it
         self._mg_trot = self._mg
+        self._mkv = self.robot.mass * self.cfg.velocity_gain  # kg/s, of the velocity feedback
+        self._landed = [(0.0, 0.0)] * 4  # m, each swing foot's landing shift so far (hip frame)
         self._weighed = [0.0, 0]  # sum of the measured support force (N) over the hold, ticks
         self.mass = self.robot.mass  # kg, the weight the stance carries (for logs and tests)
         self.foot_ref = [n for n in self.nominal]  # hip frame, m (for logs and tests)
@@ -230,6 +239,7 @@ class Controller:
         if n and lo * self._mg <= s / n <= hi * self._mg:
             self._mg_trot = s / n
             self.mass = self._mg_trot / G
+            self._mkv = self.mass * self.cfg.velocity_gain
 
     def _trot(self, t: float, state: RobotState) -> JointCommand:
         c = self.cfg
@@ -242,16 +252,44 @@ class Controller:
                 plans[i] = self._plan(i, leg_phase(i, step), step, t_step, plan)
         p0, p1, p2, p3 = plans
         phases = [p0.phase, p1.phase, p2.phase, p3.phase]
-        cmd = self._track(t, phases)
+        # The trunk's velocity error v - U in the body frame (R^T v, v measured in the world;
+        # U the twist the plans ask for): what a push leaves that the plans do not know about
+        qw, qx, qy, qz = state.quat
+        vx, vy, vz = state.vel
+        ux, uy, uw = self.u
+        ex = (
+            (1.0 - 2.0 * (qy * qy + qz * qz)) * vx
+            + 2.0 * (qx * qy + qw * qz) * vy
+            + 2.0 * (qx * qz - qw * qy) * vz
+            - ux
+        )
+        ey = (
+            2.0 * (qx * qy - qw * qz) * vx
+            + (1.0 - 2.0 * (qx * qx + qz * qz)) * vy
+            + 2.0 * (qy * qz + qw * qx) * vz
+            - uy
+        )
+        # Across the stance diagonal no pair of foot forces can brake the trunk (they make no
+        # moment about the line between the feet): only where the next pair lands can, so the
+        # swing feet land further along the error, beyond the gait's own ripple
+        shift = None
+        d0 = c.step_deadband
+        e2 = ex * ex + ey * ey
+        if c.step_gain > 0.0 and e2 > d0 * d0:
+            k = c.step_gain * (1.0 - d0 / sqrt(e2))
+            shift = (k * ex, k * ey)
+        cmd = self._track(t, phases, shift)
         # the 500 Hz path, written out (the same operations as _up, jt_mul and the feet's
         # offsets from the COM): a call, an attribute walk or a tuple less each
-        qw, qx, qy, qz = state.quat
-        mg = self._mg_trot
+        mg, mkv = self._mg_trot, self._mkv
+        # the support force (m g up) plus the velocity feedback m·k·(U - v) and the yaw-rate
+        # damping: eq. 6's pseudo-inverse keeps what a pair of feet can make of them
         w = (
-            2.0 * (qx * qz - qw * qy) * mg,
-            2.0 * (qy * qz + qw * qx) * mg,
+            2.0 * (qx * qz - qw * qy) * mg - mkv * ex,
+            2.0 * (qy * qz + qw * qx) * mg - mkv * ey,
             (1.0 - 2.0 * (qx * qx + qy * qy)) * mg,
         )
+        moment = (0.0, 0.0, c.yaw_damping * (uw - state.gyro[2]))
         cx, cy, cz = self._com
         q = state.q
         geo, hips = self._geo, self._hips
@@ -270,6 +308,7 @@ class Controller:
                 (ha[0] + pax - cx, ha[1] + pay - cy, ha[2] + paz - cz),
                 (hb[0] + pbx - cx, hb[1] + pby - cy, hb[2] + pbz - cz),
                 w,
+                moment,
             )
             f0, f1, f2 = fa
             stance_tau[a] = (
@@ -304,6 +343,10 @@ class Controller:
             p0, v0 = self.nominal[i], (0.0, 0.0, 0.0)
         else:
             p0, v0 = prev.end, prev.end_v
+            if prev.phase == SWING:  # the stance starts where the shifted swing landed
+                sx, sy = self._landed[i]
+                p0 = (p0[0] + sx, p0[1] + sy, p0[2])
+                self._landed[i] = (0.0, 0.0)
         lx, ly = self.step_vector(i, self.u)
         vx, vy = -lx / T, -ly / T  # a stance foot moves backward under a forward body
         z0 = -c.h0
@@ -342,14 +385,36 @@ class Controller:
             ex, ey = p0[0] - lx + roll_x, p0[1] - ly + roll_y
         return ex, ey
 
-    def _track(self, t: float, phases: list[int]) -> JointCommand:
-        """Evaluate every leg's plan and turn it into q_ref, q̇_ref and the PD gains."""
+    def _track(self, t: float, phases: list[int], shift=None) -> JointCommand:
+        """Evaluate every leg's plan and turn it into q_ref, q̇_ref and the PD gains.
+
+        ``shift`` (m, body frame) moves each swing foot's landing: the swing takes it in
+        along a smooth step over its phase (none at lift-off, all of it at touchdown), so the
+        latest measurement decides where the foot lands.
+        """
         c = self.cfg
         q: list[float] = []
         dq: list[float] = []
-        foot_ref, plans, geo = self.foot_ref, self.plans, self._geo
+        foot_ref, plans, geo, landed = self.foot_ref, self.plans, self._geo, self._landed
         for i in range(4):
-            x, y, z, vx, vy, vz = plans[i].at(t)
+            plan = plans[i]
+            x, y, z, vx, vy, vz = plan.at(t)
+            if plan.phase == SWING:
+                if shift is None:
+                    landed[i] = (0.0, 0.0)
+                else:
+                    T = plan.T
+                    s = (t - plan.t0) / T
+                    s = 0.0 if s < 0.0 else (1.0 if s > 1.0 else s)
+                    r = 1.0 - s
+                    a = s * s * s * (10.0 + s * (-15.0 + 6.0 * s))  # smooth_step(s), inline
+                    ad = 30.0 * s * s * r * r / T
+                    sx, sy = shift
+                    landed[i] = (a * sx, a * sy)
+                    x += a * sx
+                    y += a * sy
+                    vx += ad * sx
+                    vy += ad * sy
             foot_ref[i] = (x, y, z)
             d, l1, l2 = geo[i]
             q0, q1, q2, dq0, dq1, dq2 = ik_velocity(x, y, z, vx, vy, vz, d, l1, l2)

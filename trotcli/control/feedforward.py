@@ -52,30 +52,33 @@ def leg_gravity(leg: Leg, q0: float, q1: float, q2: float, g: float = G) -> Vec3
     return gravity_model(leg, g)(q0, q1, q2)
 
 
-def pair_forces(ri, rj, w):
-    """Ground reaction forces (F_i, F_j) on two stance feet from static equilibrium.
+def pair_forces(ri, rj, w, m=(0.0, 0.0, 0.0)):
+    """Ground reaction forces (F_i, F_j) on two stance feet for a total force and moment.
 
-    Solves the paper's eq. 6, A F = b with A = [[I, I], [[r_i]x, [r_j]x]], b = (w, 0), with
+    Solves the paper's eq. 6, A F = b with A = [[I, I], [[r_i]x, [r_j]x]], b = (w, m), with
     the semantics of the pseudo-inverse F = A^+ b: A has rank 5 (no pair of forces makes a
     moment about the line between the feet), so b is first projected onto range(A), then the
-    exact minimum-norm solution is taken. ``r`` are feet relative to the centre of mass and ``w``
-    is the total support force (m g up), all in one frame. Plain floats, ~2 µs.
+    exact minimum-norm solution is taken. ``r`` are feet relative to the centre of mass, ``w``
+    is the total support force (m g up, for the paper's static equilibrium) and ``m`` the
+    moment about the centre of mass (the paper's 0), all in one frame. Plain floats, ~2 µs.
     """
     rix, riy, riz = ri
     rjx, rjy, rjz = rj
     wx, wy, wz = w
+    m0x, m0y, m0z = m
     dx, dy, dz = rix - rjx, riy - rjy, riz - rjz
     dd = dx * dx + dy * dy + dz * dz
-    if dd < 1e-12:  # both feet at one point: split the load
+    if dd < 1e-12:  # both feet at one point: split the load (no moment is possible)
         return (0.5 * wx, 0.5 * wy, 0.5 * wz), (0.5 * wx, 0.5 * wy, 0.5 * wz)
-    # range(A) is orthogonal to n = (-(r_i x r_j), d): project b = (w, 0) off n.
+    # range(A) is orthogonal to n = (-(r_i x r_j), d): project b = (w, m) off n.
     cx = riy * rjz - riz * rjy
     cy = riz * rjx - rix * rjz
     cz = rix * rjy - riy * rjx
     nn = cx * cx + cy * cy + cz * cz + dd
-    k = -(cx * wx + cy * wy + cz * wz) / nn  # (n . b) / |n|^2, with n1 = -(ri x rj)
+    # (n . b) / |n|^2, with n1 = -(ri x rj) and n2 = d
+    k = (dx * m0x + dy * m0y + dz * m0z - (cx * wx + cy * wy + cz * wz)) / nn
     fx, fy, fz = wx + k * cx, wy + k * cy, wz + k * cz  # force part: w - k n1
-    mx, my, mz = -k * dx, -k * dy, -k * dz  # moment part: 0 - k d
+    mx, my, mz = m0x - k * dx, m0y - k * dy, m0z - k * dz  # moment part: m - k d
     # Particular solution: F_j = f - F_i, d x F_i = m - r_j x f  =>  F_i = (m' x d) / |d|^2
     mpx = mx - (rjy * fz - rjz * fy)
     mpy = my - (rjz * fx - rjx * fz)
