@@ -316,7 +316,8 @@ def _run(
     n_ticks = int(round((t_zero + mission.duration) / dt))
     # The trace as flat float arrays: holding ~50 000 ticks of tuples instead makes every
     # tick allocate fresh memory, which costs the loop about 5 % (measured).
-    ts, us, vs, poses, xs, refs = (array("d") for _ in range(6))
+    # One row of 16 per tick (t, u, v, pose, X, X_ref): one extend a tick instead of eight.
+    rows = array("d")
     events = []
 
     def event(t: float, level: str, text: str, kind: str) -> None:
@@ -401,14 +402,8 @@ def _run(
         if tm >= 0.0 and not ending:  # the truth of the state this tick acted on, as logged
             X, X_ref = commander.track(tm, truth, yaw)
             log.tick(t, truth, cmd, ctrl.u, X_ref)
-            ts.append(tm)
-            us.extend(ctrl.u)
-            vs.extend(v)
-            poses.append(truth.pos[0])
-            poses.append(truth.pos[1])
-            poses.append(yaw)
-            xs.extend(X)
-            refs.extend(X_ref)
+            pos = truth.pos
+            rows.extend((tm, *ctrl.u, *v, pos[0], pos[1], yaw, *X, *X_ref))
         else:
             log.tick(t, truth, cmd, ctrl.u if trotting else zero)
         upd = commander.update
@@ -460,10 +455,8 @@ def _run(
     if progress is not None:
         progress(min(max(0.0, k * dt - t_zero), mission.duration), mission.duration)
 
-    def arr(flat):
-        return np.array(flat, dtype=float).reshape(-1, 3)
-
-    trace = Trace(np.array(ts, dtype=float), arr(us), arr(vs), arr(poses), arr(xs), arr(refs))
+    r = np.array(rows, dtype=float).reshape(-1, 16)
+    trace = Trace(r[:, 0].copy(), *(r[:, c : c + 3].copy() for c in range(1, 16, 3)))
     t_reached = float(trace.t[-1]) if len(trace.t) else 0.0
     wall = time.perf_counter() - wall0
     return RunResult(status, reason, t_reached, k * dt, wall, trace, events, at)

@@ -540,23 +540,24 @@ class Safety:
         nvl = -vl
         hold = self._hold
         mq, mdq = state.q, state.dq
-        oq, odq, okp, okd, off = [], [], [], [], []
+        # x - x is 0.0 for a finite x and NaN (truthy) for NaN or ±inf; summed first, so the
+        # joints are searched only when a sum is not finite (a NaN, an inf, or an overflow)
+        probe = sum(cq) + sum(cdq) + sum(ckp) + sum(ckd) + sum(cff)
         bad: list[int] | None = None
+        if probe - probe:
+            bad = [
+                i
+                for i, (q, dq, kp, kd, ff) in enumerate(zip(cq, cdq, ckp, ckd, cff, strict=True))
+                if (q - q) + (dq - dq) + (kp - kp) + (kd - kd) + (ff - ff)
+            ] or None
+            if bad is not None:  # the loop below takes harmless values there; damped after
+                cq, cdq, ckp, ckd, cff = list(cq), list(cdq), list(ckp), list(ckd), list(cff)
+                for i in bad:
+                    cq[i], cdq[i], ckp[i], ckd[i], cff[i] = hold[i], 0.0, 0.0, 0.0, 0.0
+        oq, odq, okp, okd, off = [], [], [], [], []
         for q, dq, kp, kd, ff, lo, hi, m, v in zip(
             cq, cdq, ckp, ckd, cff, self._q_min, self._q_max, mq, mdq, strict=True
         ):
-            # x - x is 0.0 for a finite x and NaN (truthy) for NaN or ±inf.
-            if (q - q) + (dq - dq) + (kp - kp) + (kd - kd) + (ff - ff):
-                i = len(oq)  # the joint's index: one entry appended per joint so far
-                if bad is None:
-                    bad = []
-                bad.append(i)
-                oq.append(hold[i])
-                odq.append(0.0)
-                okp.append(0.0)
-                okd.append(self._damp_kd)
-                off.append(0.0)
-                continue
             # + 0.0 rather than float(): a float out whatever number came in, at a third the cost
             q = lo if q < lo else (hi if q > hi else q + 0.0)
             dq = vl if dq > vl else (nvl if dq < nvl else dq + 0.0)
@@ -580,6 +581,9 @@ class Safety:
             okp.append(kp)
             okd.append(kd)
             off.append(ff)
+        if bad is not None:  # a non-finite field: the joint is damped, holding its old q_ref
+            for i in bad:
+                oq[i], odq[i], okp[i], okd[i], off[i] = hold[i], 0.0, 0.0, self._damp_kd, 0.0
         # q_ref held for damping and zero-torque frames: this tick's, joint by joint the one
         # sent (a damped joint's is its old hold); a copy, as the command may be changed later
         hold[:] = oq

@@ -56,7 +56,6 @@ _MESSAGE = struct.Struct("<BQHIQQ")  # opcode, length, channel, sequence, log_ti
 _MESSAGE_OVERHEAD = _MESSAGE.size  # 31 bytes before the payload
 _FOOTER_HEAD = struct.Struct("<BQQQ")
 _CHUNK_CAPACITY = 1 << 19  # bytes; the buffer grows if a chunk needs more
-_MASK_SLICE = 16  # messages masked per NumPy call (see McapFile._apply_masks)
 
 
 def _record(rec: object) -> bytes:
@@ -135,7 +134,7 @@ class McapFile:
         self._counts: dict[int, int] = {}
         self._t_start: int | None = None
         self._t_end = 0
-        self._masks: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # channel -> (where, bits)
+        self._masks: dict[int, bytes] = {}  # channel -> its messages' payload mask
         self._queued = 0  # bytes of chunk records handed to the worker
         self.max_backlog = max_backlog
         self._backlog_said = False
@@ -181,9 +180,7 @@ class McapFile:
         self._channels[cid] = channel
         self._counts[cid] = 0
         if payload_mask is not None:
-            m = np.frombuffer(payload_mask, dtype=np.uint8)
-            where = np.flatnonzero(m != 0xFF)  # only the bytes the mask changes
-            self._masks[cid] = (where, m[where])
+            self._masks[cid] = bytes(payload_mask)
             self._sizes[cid] = len(payload_mask)
         self._index[cid] = []
         self._submit(self._write, _record(channel))
@@ -452,22 +449,26 @@ class McapFile:
         )
 
     def _apply_masks(self, records: bytearray, index: dict[int, list[int]]) -> None:
-        """AND each masked channel's messages with its mask, in place, a slice at a time.
+        """AND each masked channel's messages with its mask, in place.
 
-        NumPy holds the GIL through each call: a chunk's 500 ticks in one call held it for
-        0.5-2 ms, which a control loop waking from select() then waited out. Slices of
-        :data:`_MASK_SLICE` messages take tens of µs each, and the loop gets the GIL between them.
+        The chunk's mask is built as bytes (0xFF outside the masked payloads: one slice copy
+        per message) and applied in one NumPy AND over the chunk. Gathering and scattering
+        the masked bytes one by one instead held the GIL for ~1.5 µs per tick, which the
+        control loop waits out whenever it returns from a physics step that released it.
         """
-        if not self._masks:
-            return
-        arr = np.frombuffer(records, dtype=np.uint8)
-        for ch, (where, bits) in self._masks.items():
+        mask = None
+        for ch, m in self._masks.items():
             flat = index.get(ch)
             if flat:
-                starts = np.asarray(flat[1::2], dtype=np.int64) + _MESSAGE_OVERHEAD
-                for i in range(0, len(starts), _MASK_SLICE):
-                    at = starts[i : i + _MASK_SLICE, None] + where
-                    arr[at] &= bits
+                if mask is None:
+                    mask = bytearray(b"\xff") * len(records)
+                n = len(m)
+                for off in flat[1::2]:
+                    p = off + _MESSAGE_OVERHEAD
+                    mask[p : p + n] = m
+        if mask is not None:
+            arr = np.frombuffer(records, dtype=np.uint8)
+            np.bitwise_and(arr, np.frombuffer(mask, dtype=np.uint8), out=arr)
 
     def _write_summary(self, stats: Statistics) -> None:
         self._write(_record(DataEnd(data_section_crc=self._crc)))
