@@ -130,7 +130,8 @@ class Controller:
         # the stance feed-forward's m g, N: the robot file's until the hold has weighed it
         self._mg_trot = self._mg
         self._mkv = self.robot.mass * self.cfg.velocity_gain  # kg/s, of the velocity feedback
-        self._landed = [(0.0, 0.0)] * 4  # m, each swing foot's landing shift so far (hip frame)
+        # (t, shift) of the latest tick: where a swing that ended there put its foot
+        self._last_shift: tuple[float, tuple[float, float] | None] = (0.0, None)
         self._weighed = [0.0, 0]  # sum of the measured support force (N) over the hold, ticks
         self.mass = self.robot.mass  # kg, the weight the stance carries (for logs and tests)
         self.foot_ref = [n for n in self.nominal]  # hip frame, m (for logs and tests)
@@ -278,6 +279,7 @@ class Controller:
         if c.step_gain > 0.0 and e2 > d0 * d0:
             k = c.step_gain * (1.0 - d0 / sqrt(e2))
             shift = (k * ex, k * ey)
+        self._last_shift = (t, shift)
         cmd = self._track(t, phases, shift)
         # the 500 Hz path, written out (the same operations as _up, jt_mul and the feet's
         # offsets from the COM): a call, an attribute walk or a tuple less each
@@ -343,10 +345,10 @@ class Controller:
             p0, v0 = self.nominal[i], (0.0, 0.0, 0.0)
         else:
             p0, v0 = prev.end, prev.end_v
-            if prev.phase == SWING:  # the stance starts where the shifted swing landed
-                sx, sy = self._landed[i]
-                p0 = (p0[0] + sx, p0[1] + sy, p0[2])
-                self._landed[i] = (0.0, 0.0)
+            t_last, shift = self._last_shift
+            if prev.phase == SWING and shift is not None:  # start where the swing landed
+                a = smooth_step((t_last - prev.t0) / prev.T)
+                p0 = (p0[0] + a * shift[0], p0[1] + a * shift[1], p0[2])
         lx, ly = self.step_vector(i, self.u)
         vx, vy = -lx / T, -ly / T  # a stance foot moves backward under a forward body
         z0 = -c.h0
@@ -395,26 +397,22 @@ class Controller:
         c = self.cfg
         q: list[float] = []
         dq: list[float] = []
-        foot_ref, plans, geo, landed = self.foot_ref, self.plans, self._geo, self._landed
+        foot_ref, plans, geo = self.foot_ref, self.plans, self._geo
         for i in range(4):
             plan = plans[i]
             x, y, z, vx, vy, vz = plan.at(t)
-            if plan.phase == SWING:
-                if shift is None:
-                    landed[i] = (0.0, 0.0)
-                else:
-                    T = plan.T
-                    s = (t - plan.t0) / T
-                    s = 0.0 if s < 0.0 else (1.0 if s > 1.0 else s)
-                    r = 1.0 - s
-                    a = s * s * s * (10.0 + s * (-15.0 + 6.0 * s))  # smooth_step(s), inline
-                    ad = 30.0 * s * s * r * r / T
-                    sx, sy = shift
-                    landed[i] = (a * sx, a * sy)
-                    x += a * sx
-                    y += a * sy
-                    vx += ad * sx
-                    vy += ad * sy
+            if shift is not None and plan.phase == SWING:
+                T = plan.T
+                s = (t - plan.t0) / T
+                s = 0.0 if s < 0.0 else (1.0 if s > 1.0 else s)
+                r = 1.0 - s
+                a = s * s * s * (10.0 + s * (-15.0 + 6.0 * s))  # smooth_step(s), inline
+                ad = 30.0 * s * s * r * r / T
+                sx, sy = shift
+                x += a * sx
+                y += a * sy
+                vx += ad * sx
+                vy += ad * sy
             foot_ref[i] = (x, y, z)
             d, l1, l2 = geo[i]
             q0, q1, q2, dq0, dq1, dq2 = ik_velocity(x, y, z, vx, vy, vz, d, l1, l2)
