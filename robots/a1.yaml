@@ -63,6 +63,7 @@ controller:
   yaw_damping: 40.0              # N·m·s/rad, the stance pair adds the yaw moment -D·(ω - ω_U)
   step_gain: 0.15                # s, a swing foot lands k·(v - U) further along the velocity error...
   step_deadband: 0.05            # m/s, ...less this much of it: the gait's own ripple moves no foot
+  landing_tilt: 0.3              # a swing foot lands this fraction of the way to the floor as the tilted trunk sees it; the stance levels back to h0
 
 command_limits:                  # the controller saturates U = (vx, vy, omega) to these
   vx: 1.0                        # m/s

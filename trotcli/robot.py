@@ -88,6 +88,7 @@ class ControllerConfig:
     yaw_damping: float = 0.0  # N·m·s/rad, stance moment -D·(ω - ω_U) about the vertical
     step_gain: float = 0.0  # s, a swing foot lands k·(v - U) further along the velocity error
     step_deadband: float = 0.0  # m/s, ... less this much of the error (the gait's own ripple)
+    landing_tilt: float = 0.0  # fraction of the trunk's tilt a swing foot's landing height follows
 
     @property
     def dt(self) -> float:
@@ -288,6 +289,7 @@ def parse_controller(sec: Section, base: ControllerConfig | None) -> ControllerC
         yaw_damping=get("yaw_damping", lo=0.0, hi=200.0, unit="N·m·s/rad"),
         step_gain=get("step_gain", lo=0.0, hi=0.5, unit="s"),
         step_deadband=get("step_deadband", lo=0.0, hi=1.0, unit="m/s"),
+        landing_tilt=get("landing_tilt", lo=0.0, hi=1.0),
     )
     sec.done()
     if cfg.h_cl >= cfg.h0:

@@ -130,8 +130,8 @@ class Controller:
         # the stance feed-forward's m g, N: the robot file's until the hold has weighed it
         self._mg_trot = self._mg
         self._mkv = self.robot.mass * self.cfg.velocity_gain  # kg/s, of the velocity feedback
-        # (t, shift) of the latest tick: where a swing that ended there put its foot
-        self._last_shift: tuple[float, tuple[float, float] | None] = (0.0, None)
+        # (t, shift, up) of the latest tick: where a swing that ended there put its foot
+        self._last_tick: tuple = (0.0, None, None)
         self._weighed = [0.0, 0]  # sum of the measured support force (N) over the hold, ticks
         self.mass = self.robot.mass  # kg, the weight the stance carries (for logs and tests)
         self.foot_ref = [n for n in self.nominal]  # hip frame, m (for logs and tests)
@@ -279,18 +279,19 @@ class Controller:
         if c.step_gain > 0.0 and e2 > d0 * d0:
             k = c.step_gain * (1.0 - d0 / sqrt(e2))
             shift = (k * ex, k * ey)
-        self._last_shift = (t, shift)
-        cmd = self._track(t, phases, shift)
-        # the 500 Hz path, written out (the same operations as _up, jt_mul and the feet's
-        # offsets from the COM): a call, an attribute walk or a tuple less each
+        # world up in the body frame (the same operations as _up)
+        upx = 2.0 * (qx * qz - qw * qy)
+        upy = 2.0 * (qy * qz + qw * qx)
+        upz = 1.0 - 2.0 * (qx * qx + qy * qy)
+        up = (upx, upy, upz) if c.landing_tilt > 0.0 else None
+        self._last_tick = (t, shift, up)
+        cmd = self._track(t, phases, shift, up)
+        # the 500 Hz path, written out (the same operations as jt_mul and the feet's offsets
+        # from the COM): a call, an attribute walk or a tuple less each
         mg, mkv = self._mg_trot, self._mkv
         # the support force (m g up) plus the velocity feedback m·k·(U - v) and the yaw-rate
         # damping: eq. 6's pseudo-inverse keeps what a pair of feet can make of them
-        w = (
-            2.0 * (qx * qz - qw * qy) * mg - mkv * ex,
-            2.0 * (qy * qz + qw * qx) * mg - mkv * ey,
-            (1.0 - 2.0 * (qx * qx + qy * qy)) * mg,
-        )
+        w = (upx * mg - mkv * ex, upy * mg - mkv * ey, upz * mg)
         moment = (0.0, 0.0, c.yaw_damping * (uw - state.gyro[2]))
         cx, cy, cz = self._com
         q = state.q
@@ -345,10 +346,16 @@ class Controller:
             p0, v0 = self.nominal[i], (0.0, 0.0, 0.0)
         else:
             p0, v0 = prev.end, prev.end_v
-            t_last, shift = self._last_shift
-            if prev.phase == SWING and shift is not None:  # start where the swing landed
+            t_last, shift, up = self._last_tick
+            if prev.phase == SWING and (shift is not None or up is not None):
+                # the stance starts where the swing landed, shifted and tilted (see _track)
                 a = smooth_step((t_last - prev.t0) / prev.T)
-                p0 = (p0[0] + a * shift[0], p0[1] + a * shift[1], p0[2])
+                x, y, z = p0
+                if shift is not None:
+                    x, y = x + a * shift[0], y + a * shift[1]
+                if up is not None:
+                    z += a * self._tilt_dz(i, x, y, up)
+                p0 = (x, y, z)
         lx, ly = self.step_vector(i, self.u)
         vx, vy = -lx / T, -ly / T  # a stance foot moves backward under a forward body
         z0 = -c.h0
@@ -358,6 +365,9 @@ class Controller:
             end = (ex, ey, z0)
             cx = quintic(p0[0], vx, 0.0, end[0], vx, 0.0, T)
             cy = quintic(p0[1], vy, 0.0, end[1], vy, 0.0, T)
+            if p0[2] != z0:  # landed on a tilt: the stance brings the foot back to -h0
+                cz = quintic(p0[2], 0.0, 0.0, z0, 0.0, 0.0, T)
+                return _Plan(t0, T, cx, cy, cz, None, STANCE, step, end, (vx, vy, 0.0))
             # the foot stays at -h0: every swing and the stand-up end there
             return _Plan(t0, T, cx, cy, None, None, STANCE, step, end, (vx, vy, 0.0), z=z0)
         nx, ny, _ = self.nominal[i]
@@ -387,12 +397,21 @@ class Controller:
             ex, ey = p0[0] - lx + roll_x, p0[1] - ly + roll_y
         return ex, ey
 
-    def _track(self, t: float, phases: list[int], shift=None) -> JointCommand:
+    def _tilt_dz(self, i: int, x: float, y: float, up) -> float:
+        """How much of the way from -h0 to the floor, as the tilted trunk sees it, leg i's
+        foot at (x, y) (hip frame) lands: landing_tilt·(z_floor + h0), the floor h0 below the
+        trunk origin along world up (``up``, body frame)."""
+        hx, hy, _ = self._hips[i]
+        h0 = self.cfg.h0
+        return self.cfg.landing_tilt * (h0 - (h0 + up[0] * (hx + x) + up[1] * (hy + y)) / up[2])
+
+    def _track(self, t: float, phases: list[int], shift=None, up=None) -> JointCommand:
         """Evaluate every leg's plan and turn it into q_ref, q̇_ref and the PD gains.
 
-        ``shift`` (m, body frame) moves each swing foot's landing: the swing takes it in
-        along a smooth step over its phase (none at lift-off, all of it at touchdown), so the
-        latest measurement decides where the foot lands.
+        ``shift`` (m, body frame) moves each swing foot's landing, and with ``up`` (world up
+        in the body frame) the landing height follows the trunk's tilt (``_tilt_dz``): the
+        swing takes both in along a smooth step over its phase (none at lift-off, all at
+        touchdown), so the latest measurement decides where the foot lands.
         """
         c = self.cfg
         q: list[float] = []
@@ -401,18 +420,23 @@ class Controller:
         for i in range(4):
             plan = plans[i]
             x, y, z, vx, vy, vz = plan.at(t)
-            if shift is not None and plan.phase == SWING:
+            if plan.phase == SWING and (shift is not None or up is not None):
                 T = plan.T
                 s = (t - plan.t0) / T
                 s = 0.0 if s < 0.0 else (1.0 if s > 1.0 else s)
                 r = 1.0 - s
                 a = s * s * s * (10.0 + s * (-15.0 + 6.0 * s))  # smooth_step(s), inline
                 ad = 30.0 * s * s * r * r / T
-                sx, sy = shift
-                x += a * sx
-                y += a * sy
-                vx += ad * sx
-                vy += ad * sy
+                if shift is not None:
+                    sx, sy = shift
+                    x += a * sx
+                    y += a * sy
+                    vx += ad * sx
+                    vy += ad * sy
+                if up is not None:
+                    dz = self._tilt_dz(i, x, y, up)
+                    z += a * dz
+                    vz += ad * dz
             foot_ref[i] = (x, y, z)
             d, l1, l2 = geo[i]
             q0, q1, q2, dq0, dq1, dq2 = ik_velocity(x, y, z, vx, vy, vz, d, l1, l2)
