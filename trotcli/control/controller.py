@@ -12,11 +12,13 @@ Three deliberate departures from the paper, all measured (README, "Controller"):
   (ground-speed matching), so the body is not asked to stop and restart at every step;
 - the trunk's measured velocity is fed back (the paper's controller is open loop below the
   tracker, which corrects once a step): the stance pair's eq. 6 asks for m·k_v·(U - v) on top
-  of m g and for a yaw moment D·(ω_U - ω), and each swing foot lands k_s·(v - U) further along
-  the velocity error beyond a deadband. A 0.3 m/s kick otherwise yawed the trunk by 0.1 rad and
-  moved it 55 mm on the lemniscate. A pair can brake the trunk only along its diagonal (no
-  pair of foot forces makes a moment about the line between the feet); across it only where
-  the next pair lands can, hence the foot placement.
+  of m g and for a yaw moment D·(ω_U - ω); each swing foot lands k_s·(1 - d0/|e|)·e further
+  (e = v - U, none within the deadband d0), and landing_tilt of the way down to the floor the
+  tilted trunk sees (world up from the IMU; the stance then levels back to h0). A 0.3 m/s kick
+  every 5 s otherwise yawed the trunk by 0.1 rad and moved it 48-55 mm on the lemniscate. A
+  pair can brake the trunk only along its diagonal (no pair of foot forces makes a moment about
+  the line between the feet); across it only where the next pair lands can, hence the foot
+  placement; and a trunk rocking about that line put one foot of the next pair down early.
 With ``friction_ff`` > 0 the joints' own viscous damping and dry friction (the robot file's
 ``joints.damping`` and ``frictionloss``) are fed forward at q̇_ref, so the PD does not lag
 behind a moving reference (a motor with friction otherwise undershoots every command).
