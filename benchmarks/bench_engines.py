@@ -1,6 +1,7 @@
 """Benchmark: MuJoCo against PyBullet, paired, and every shipped mission on both (sim-to-sim).
 
-    python benchmarks/bench_engines.py [--pairs 3] [--turn 50] [--no-table] [--jobs 1]
+    python benchmarks/bench_engines.py [--pairs 3] [--turn 1000] [--turns 50,200,1000,0]
+                                       [--no-table] [--jobs 1]
 
 Speed: the logged lemniscate, one process per engine, taking turns every ``--turn`` control
 ticks (a token through a pipe, as ``benchmarks/ab.py`` does), each timing only its own turns,
@@ -8,7 +9,12 @@ so that the shared VM's drift hits both engines alike. Prints each pair's real-t
 and the median ratio MuJoCo/PyBullet. Each switch costs both sides a refill of their caches,
 the same time on each, which weighs more on MuJoCo's shorter tick: the ratio grows with the
 turn (README "MuJoCo"). ``--turn 0`` runs each side's whole lemniscate in one turn, the two
-alternating who starts (ABBA), a paired measurement of runs as a user runs them.
+alternating who starts (ABBA), a paired measurement of runs as a user runs them. The default
+turn, 1000 ticks (2 s of robot time, 0.1-0.2 s of wall time), is still far shorter than the
+VM's drift (minutes), so it cancels that as well as 50 does, while the switches' cost falls
+to a twentieth. ``--turns 50,200,1000,0`` measures the ratio at each turn length in one
+sitting (round-robin, so that a drift hits every length alike) and prints one row per length:
+where the ratio stops growing with the turn, the switches no longer weigh.
 
 Sim-to-sim: every ``missions/*.yaml`` checked on both engines (``trotcli.check.check_one``,
 each engine with its own gains, as ``trot check --backend sim|mujoco`` runs it; logs under a
@@ -197,6 +203,27 @@ def markdown(paths, res) -> str:
     return "\n".join(lines)
 
 
+def turn_sweep(turns: list[int], pairs: int) -> None:
+    """The ratio at each turn length, the lengths taken round-robin within each pair round."""
+    got: dict[int, list[tuple[float, float]]] = {t: [] for t in turns}
+    for k in range(max(1, pairs)):
+        for turn in turns:
+            pb, mj = pair(turn, mujoco_first=turn <= 0 and k % 2 == 1)
+            got[turn].append((pb, mj))
+            print(f"turn {turn}: PyBullet {pb:.2f}x  MuJoCo {mj:.2f}x  {mj / pb:.3f}", flush=True)
+    print("| turn (ticks) | MuJoCo/PyBullet median | range | PyBullet | MuJoCo |")
+    print("|---|---|---|---|---|")
+    for turn, runs in got.items():
+        r = [mj / pb for pb, mj in runs]
+        pb = statistics.median(x[0] for x in runs)
+        mj = statistics.median(x[1] for x in runs)
+        name = str(turn) if turn > 0 else "whole runs (ABBA)"
+        print(
+            f"| {name} | {statistics.median(r):.3f} | {min(r):.3f}–{max(r):.3f} "
+            f"| {pb:.2f}× | {mj:.2f}× |"
+        )
+
+
 def main() -> None:
     if len(sys.argv) > 1 and sys.argv[1] == "--child":
         engine, r, w, turn = sys.argv[2:6]
@@ -205,11 +232,17 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--pairs", type=int, default=3)
     ap.add_argument(
-        "--turn", type=int, default=50, help="control ticks per turn (0: whole runs, ABBA order)"
+        "--turn", type=int, default=1000, help="control ticks per turn (0: whole runs, ABBA order)"
+    )
+    ap.add_argument(
+        "--turns", default="", help="comma-separated turn lengths, measured round-robin"
     )
     ap.add_argument("--no-table", action="store_true", help="only the paired speed runs")
     ap.add_argument("--jobs", type=int, default=1, help="processes for the sim-to-sim table")
     args = ap.parse_args()
+    if args.turns:
+        turn_sweep([int(x) for x in args.turns.split(",")], args.pairs)
+        return
     ratios = []
     for k in range(max(0, args.pairs)):
         # whole runs alternate who starts (ABBA), so a drift of the machine cancels in pairs
