@@ -419,6 +419,9 @@ class Controller:
         q: list[float] = []
         dq: list[float] = []
         foot_ref, plans, geo = self.foot_ref, self.plans, self._geo
+        if up is not None:  # for _tilt_dz, inline below
+            upx, upy, upz = up
+            kt, h0, hips = c.landing_tilt, c.h0, self._hips
         for i in range(4):
             plan = plans[i]
             x, y, z, vx, vy, vz = plan.at(t)
@@ -436,7 +439,8 @@ class Controller:
                     vx += ad * sx
                     vy += ad * sy
                 if up is not None:
-                    dz = self._tilt_dz(i, x, y, up)
+                    hx, hy, _ = hips[i]
+                    dz = kt * (h0 - (h0 + upx * (hx + x) + upy * (hy + y)) / upz)  # _tilt_dz
                     z += a * dz
                     vz += ad * dz
             foot_ref[i] = (x, y, z)
