@@ -28,6 +28,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from _sides import result_lines
+
 
 def child(root: str, log: bool, rfd: int, wfd: int, turn: int, engine: str) -> None:
     sys.path.insert(0, root)
@@ -95,26 +97,31 @@ def pair(
     a2b = os.pipe()
     b2a = os.pipe()
     sides = [(a, logs[0], b2a[0], a2b[1], pythons[0]), (b, logs[1], a2b[0], b2a[1], pythons[1])]
+    errs = [tempfile.TemporaryFile("w+") for _ in sides]  # noqa: SIM115 (closed below)
     procs = [
         subprocess.Popen(
             [py, __file__, "--child", root, str(int(log)), str(r), str(w), str(turn), engine],
             pass_fds=(r, w),
             stdout=subprocess.PIPE,
-            stderr=subprocess.DEVNULL,
+            stderr=err,
             text=True,
         )
-        for root, log, r, w, py in sides
+        for (root, log, r, w, py), err in zip(sides, errs, strict=True)
     ]
     os.write(b2a[1], b"x")  # A goes first
+    # the children hold the pipes now: a side that dies closes its ends, so the other one
+    # reads end-of-file instead of waiting for a token forever
+    for fd in (*a2b, *b2a):
+        os.close(fd)
     try:
-        out = tuple(float(p.stdout.readline()) for p in procs)
+        (ra,), (rb,) = result_lines(procs, errs, ["A", "B"], 1)
     finally:
         for p in procs:
             p.kill()
             p.wait()
-        for fd in (*a2b, *b2a):
-            os.close(fd)
-    return out  # type: ignore[return-value]
+        for err in errs:
+            err.close()
+    return float(ra), float(rb)
 
 
 def main() -> None:

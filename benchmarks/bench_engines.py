@@ -35,6 +35,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from _sides import result_lines
+
 ROOT = Path(__file__).resolve().parents[1]
 ENGINES = ("pybullet", "mujoco")
 
@@ -97,21 +99,27 @@ def pair(turn: int, mujoco_first: bool = False) -> tuple[float, float]:
     whole lemniscate in one turn, then the other; ``mujoco_first`` swaps who starts)."""
     a2b, b2a = os.pipe(), os.pipe()
     sides = [("pybullet", b2a[0], a2b[1]), ("mujoco", a2b[0], b2a[1])]
+    errs = [tempfile.TemporaryFile("w+") for _ in sides]  # noqa: SIM115 (closed below)
     procs = [
         subprocess.Popen(
             [sys.executable, __file__, "--child", e, str(r), str(w), str(turn)],
             pass_fds=(r, w),
             stdout=subprocess.PIPE,
-            stderr=subprocess.DEVNULL,
+            stderr=err,
             text=True,
         )
-        for e, r, w in sides
+        for (e, r, w), err in zip(sides, errs, strict=True)
     ]
     os.write(a2b[1] if mujoco_first else b2a[1], b"x")  # who goes first
+    # the children hold the pipes now: a side that dies closes its ends, so the other one
+    # reads end-of-file instead of waiting for a token forever
+    for fd in (*a2b, *b2a):
+        os.close(fd)
     try:
         out = []
-        for p, (e, _, _) in zip(procs, sides, strict=True):
-            rtf, status = p.stdout.readline().split()
+        for (rtf, status), (e, _, _) in zip(
+            result_lines(procs, errs, [e for e, _, _ in sides], 2), sides, strict=True
+        ):
             if status != "done":
                 raise SystemExit(f"the lemniscate on {e} ended {status}")
             out.append(float(rtf))
@@ -119,8 +127,8 @@ def pair(turn: int, mujoco_first: bool = False) -> tuple[float, float]:
         for p in procs:
             p.kill()
             p.wait()
-        for fd in (*a2b, *b2a):
-            os.close(fd)
+        for err in errs:
+            err.close()
     return out[0], out[1]
 
 
