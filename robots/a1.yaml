@@ -60,7 +60,8 @@ controller:
   friction_ff: 1.0               # fraction of joints.damping/frictionloss fed forward at q̇_ref (PyBullet: 0, none modelled)
   # Push recovery (README, "Controller"): feedback on the trunk's measured velocity error v - U
   velocity_gain: 10.0            # 1/s, the stance pair adds the force m·k·(U - v) (horizontal, body frame)
-  yaw_damping: 40.0              # N·m·s/rad, the stance pair adds the yaw moment -D·(ω - ω_U)
+  yaw_damping: 40.0              # N·m·s/rad, the stance pair adds the yaw moment -D·(ω - ω_U)...
+  yaw_moment_limit: 10.0         # N·m, ...up to this: feet 0.45 m apart make it with ±22 N each, inside friction 0.4 at half the weight (24 N)
   step_gain: 0.15                # s, a swing foot lands k·(v - U) further along the velocity error...
   step_deadband: 0.05            # m/s, ...less this much of it: the gait's own ripple moves no foot
   landing_tilt: 0.3              # a swing foot lands this fraction of the way to the floor as the tilted trunk sees it; the stance levels back to h0

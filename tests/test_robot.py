@@ -129,6 +129,12 @@ def _write_bad(tmp_path, src, old, new):
         ("  step_deadband: ", "  step_deadband: 2 #", "controller.step_deadband", "<= 1"),
         ("  step_gain: ", "  step_gains: 0.1 #", "controller.step_gains", "did you mean"),
         ("  landing_tilt: ", "  landing_tilt: -0.3 #", "controller.landing_tilt", ">= 0"),
+        (
+            "  yaw_moment_limit: ",
+            "  yaw_moment_limit: 1e3 #",
+            "controller.yaw_moment_limit",
+            "<= 100",
+        ),
     ],
 )
 def test_bad_robot_files_name_the_line_and_field(tmp_path, robot, old, new, field, needle):
@@ -166,7 +172,7 @@ def test_the_new_fields_survive_a_logs_config(robot):
     assert robot_from_dict(d) == robot
     old = {k: v for k, v in d.items() if k not in ("joint_dynamics", "foot_contact")}
     new = ("friction_ff", "velocity_gain", "yaw_damping", "step_gain", "step_deadband")
-    new += ("landing_tilt",)
+    new += ("landing_tilt", "yaw_moment_limit")
     old["controller"] = {k: v for k, v in d["controller"].items() if k not in new}
     back = robot_from_dict(old)  # a log written before the fields existed: they were all off
     assert back.joint_dynamics is None

@@ -86,6 +86,7 @@ class ControllerConfig:
     # defaults (off) only for logs written before the fields existed
     velocity_gain: float = 0.0  # 1/s, stance force m·k·(U - v) on the horizontal velocity
     yaw_damping: float = 0.0  # N·m·s/rad, stance moment -D·(ω - ω_U) about the vertical
+    yaw_moment_limit: float = 0.0  # N·m, |that moment| at most (0: none)
     step_gain: float = 0.0  # s, a swing foot lands k·(v - U) further along the velocity error
     step_deadband: float = 0.0  # m/s, ... less this much of the error (the gait's own ripple)
     landing_tilt: float = 0.0  # fraction of the trunk's tilt a swing foot's landing height follows
@@ -287,6 +288,7 @@ def parse_controller(sec: Section, base: ControllerConfig | None) -> ControllerC
         friction_ff=get("friction_ff", lo=0.0, hi=1.0),
         velocity_gain=get("velocity_gain", lo=0.0, hi=50.0, unit="1/s"),
         yaw_damping=get("yaw_damping", lo=0.0, hi=200.0, unit="N·m·s/rad"),
+        yaw_moment_limit=get("yaw_moment_limit", lo=0.0, hi=100.0, unit="N·m"),
         step_gain=get("step_gain", lo=0.0, hi=0.5, unit="s"),
         step_deadband=get("step_deadband", lo=0.0, hi=1.0, unit="m/s"),
         landing_tilt=get("landing_tilt", lo=0.0, hi=1.0),

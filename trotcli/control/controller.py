@@ -294,7 +294,10 @@ class Controller:
         # the support force (m g up) plus the velocity feedback m·k·(U - v) and the yaw-rate
         # damping: eq. 6's pseudo-inverse keeps what a pair of feet can make of them
         w = (upx * mg - mkv * ex, upy * mg - mkv * ey, upz * mg)
-        moment = (0.0, 0.0, c.yaw_damping * (uw - state.gyro[2]))
+        # clamped: a step in U's ω is not a push, and a couple larger than the feet's friction
+        # slips them (leg odometry then drifts)
+        mz, lim = c.yaw_damping * (uw - state.gyro[2]), c.yaw_moment_limit
+        moment = (0.0, 0.0, lim if mz > lim else (-lim if mz < -lim else mz))
         cx, cy, cz = self._com
         q = state.q
         geo, hips = self._geo, self._hips
