@@ -140,6 +140,28 @@ def test_foot_contacts_per_leg(mj_robot, stream):
     assert (True, False, False, True) in seen and (False, True, True, False) in seen  # trotting
 
 
+def test_foot_contacts_are_the_models_contact_list(mj_robot, stream):
+    """The contact flags come from the feet's contact sensors: each tick they are exactly the
+    feet found in MuJoCo's own contact list with the ground (and a sensor out of leg order
+    would swap legs here)."""
+    be = MujocoBackend(mj_robot)
+    be.reset()
+    feet = {mujoco.mj_name2id(be.m, mujoco.mjtObj.mjOBJ_GEOM, f"{leg}_foot"): i
+            for i, leg in enumerate(("FR", "FL", "RR", "RL"))}  # fmt: skip
+    kinds = set()
+    for c in stream:
+        s = be.step(c)
+        listed = [False] * 4
+        for g1, g2 in be.d.contact.geom.tolist() if be.d.ncon else ():
+            for g in (g1, g2):
+                if g in feet:
+                    listed[feet[g]] = True
+        assert s.contact == tuple(listed)
+        kinds.add(s.contact)
+    be.close()
+    assert len(kinds) >= 3  # in the air, standing, each trot pair: not one constant answer
+
+
 def test_the_backend_contract(robot):
     be = make_sim("mujoco", robot)
     assert isinstance(be, Backend)

@@ -34,8 +34,6 @@ from trotcli.robot import JOINT_NAMES, LEG_NAMES, Robot, resolve_urdf
 
 _URDF_JOINT = {"hip": "hip_joint", "thigh": "upper_joint", "calf": "lower_joint"}
 
-_NO_CONTACT = (False, False, False, False)
-
 
 def _one_line(exc: BaseException) -> str:
     text = " ".join(str(exc).split())
@@ -132,6 +130,16 @@ def build_spec(robot: Robot, ground: Ground | None = None) -> mujoco.MjSpec:
         foot.priority = 1  # the foot's contact parameters, not a mix with the floor's
         foot.solref = list(fc.solref)
         foot.solimp = [fc.solimp[0], fc.solimp[1], fc.solimp[2], 0.5, 2.0]
+        # how many contacts the foot has: MuJoCo counts them as it finds them, where reading
+        # d.contact from Python costs a wrapper object and two binding calls every tick. The
+        # foot touches nothing but the ground (no self-collision), so found > 0 is contact.
+        sensor = spec.add_sensor(
+            name=f"{leg}_contact", type=mujoco.mjtSensor.mjSENS_CONTACT,
+            objtype=mujoco.mjtObj.mjOBJ_GEOM, objname=foot.name,
+        )  # fmt: skip
+        sensor.intprm[0] = 1 << int(mujoco.mjtConDataField.mjCONDATA_FOUND)
+        sensor.intprm[1] = 0  # no reduction
+        sensor.intprm[2] = 1  # one value: the count
     return spec
 
 
@@ -190,6 +198,13 @@ class MujocoBackend:
             mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{leg}_foot"): i
             for i, leg in enumerate(LEG_NAMES)
         }
+        adr = [
+            int(m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, f"{leg}_contact")])
+            for leg in LEG_NAMES
+        ]
+        if adr != list(range(adr[0], adr[0] + 4)):
+            raise SimError(f"{robot.urdf}: the feet's contact sensors are not in leg order")
+        self._found = d.sensordata[adr[0] : adr[0] + 4]  # a view: each foot's contact count
         self._floor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "floor")
         rough = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "rough")
         self._ground = {self._floor} | ({rough} if rough >= 0 else set())
@@ -276,7 +291,6 @@ class MujocoBackend:
         return self.state()
 
     def state(self) -> RobotState:
-        d = self.d
         qpos = self._qpos.tolist()
         qvel = self._qvel.tolist()
         w, x, y, z = qpos[3:7]
@@ -310,17 +324,8 @@ class MujocoBackend:
                 az + w * tz + (nx * ty - ny * tx),
             )
             self._t_acc, self._v_acc = t, vel
-        if d.ncon:
-            contact = [False] * 4
-            feet, ground = self._feet, self._ground
-            # d.contact is already the ncon live contacts: no slice (3 µs of a 9 µs state)
-            for g1, g2 in d.contact.geom.tolist():
-                leg = feet.get(g2 if g1 in ground else (g1 if g2 in ground else -1))
-                if leg is not None:
-                    contact[leg] = True
-            contact = tuple(contact)
-        else:
-            contact = _NO_CONTACT
+        f0, f1, f2, f3 = self._found.tolist()
+        contact = (f0 > 0.0, f1 > 0.0, f2 > 0.0, f3 > 0.0)
         # positional, in RobotState's field order (buttons 0): cheaper than keywords
         return RobotState(
             t,
