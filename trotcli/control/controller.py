@@ -12,7 +12,7 @@ Three deliberate departures from the paper, all measured (README, "Controller"):
   (ground-speed matching), so the body is not asked to stop and restart at every step;
 - the trunk's measured velocity is fed back (the paper's controller is open loop below the
   tracker, which corrects once a step): the stance pair's eq. 6 asks for m·k_v·(U - v) on top
-  of m g and for a yaw moment D·(ω_U - ω); each swing foot lands k_s·(1 - d0/|e|)·e further
+  of m g and for a yaw moment D·(ω_U - ω), clamped; each swing foot lands k_s·(1 - d0/|e|)·e further
   (e = v - U, none within the deadband d0), and landing_tilt of the way down to the floor the
   tilted trunk sees (world up from the IMU; the stance then levels back to h0). A 0.3 m/s kick
   every 5 s otherwise yawed the trunk by 0.1 rad and moved it 48-55 mm on the lemniscate. A
