@@ -268,7 +268,8 @@ class MujocoBackend:
             self._kp, self._kd = list(kp), list(kd)
         self._ctrl[:] = [
             f + p_ * q_ + d_ * dq_
-            for f, p_, q_, d_, dq_ in zip(cmd.tau, kp, cmd.q, kd, cmd.dq, strict=True)
+            # not strict: a short list leaves a short one, which the 12-wide ctrl refuses
+            for f, p_, q_, d_, dq_ in zip(cmd.tau, kp, cmd.q, kd, cmd.dq)  # noqa: B905
         ]
         if self._force is not None:  # the impulse over one physics step, then the rest
             self.d.xfrc_applied[self._trunk, 0:3] = self._force

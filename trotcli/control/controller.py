@@ -113,12 +113,9 @@ class Controller:
         self._hips = [tuple(leg.hip) for leg in robot.legs]
         self._gravity = [gravity_model(leg) for leg in robot.legs]
         jd, f = robot.joint_dynamics, c.friction_ff
-        # per joint damping and dry friction, scaled, fed forward at q̇_ref; None: off
+        # per joint (damping, dry friction), scaled, fed forward at q̇_ref; None: off
         self._friction = (
-            (
-                tuple(f * jd.damping[k % 3] for k in range(12)),
-                tuple(f * jd.frictionloss[k % 3] for k in range(12)),
-            )
+            tuple((f * jd.damping[k % 3], f * jd.frictionloss[k % 3]) for k in range(12))
             if f > 0.0 and jd is not None
             else None
         )
@@ -176,7 +173,7 @@ class Controller:
             eps = FRICTION_EPS
             cmd.tau = [
                 tau + b * w + c_ * tanh(w / eps)
-                for tau, w, b, c_ in zip(cmd.tau, cmd.dq, fr[0], fr[1], strict=True)
+                for tau, w, (b, c_) in zip(cmd.tau, cmd.dq, fr)  # noqa: B905 (all 12 wide)
             ]
         return cmd
 
