@@ -19,18 +19,7 @@ from trotcli.control.types import JointCommand, RobotState
 from trotcli.disturb.config import Noise
 from trotcli.disturb.streams import stream
 from trotcli.disturb.wrapper import Wrapper
-from trotcli.geometry import quat_rotate
-
-
-def _mul(a, b):
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return (
-        aw * bw - ax * bx - ay * by - az * bz,
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-    )
+from trotcli.geometry import quat_mul, quat_rotate
 
 
 def _small_rotation(rx: float, ry: float, rz: float):
@@ -84,9 +73,9 @@ class SensorNoise(Wrapper):
         gyro = (g[0] + b[0] + sg * z[27], g[1] + b[1] + sg * z[28], g[2] + b[2] + sg * z[29])
         so = n.orientation
         h = 0.5 * self._yaw_drift
-        quat = _mul((cos(h), 0.0, 0.0, sin(h)), s.quat)
+        quat = quat_mul((cos(h), 0.0, 0.0, sin(h)), s.quat)
         if so:
-            quat = _mul(quat, _small_rotation(so * z[30], so * z[31], so * z[32]))
+            quat = quat_mul(quat, _small_rotation(so * z[30], so * z[31], so * z[32]))
         if n.gyro_walk:
             w = n.gyro_walk * sqrt(dt)
             self._bias = [b[0] + w * z[33], b[1] + w * z[34], b[2] + w * z[35]]

@@ -18,6 +18,7 @@ import numpy as np
 
 from trotcli.disturb.config import Terrain, grid_step
 from trotcli.disturb.streams import stream
+from trotcli.geometry import quat_mul, yaw_quat
 
 WAVES = 16
 FOOTPRINT = 0.35  # m, the radius around the trunk a robot lying down covers
@@ -98,23 +99,11 @@ class Ground:
         n = self.normal
         k = height + top
         pos = (x + n[0] * k, y + n[1] * k, z + n[2] * k)
-        qy = (cos(0.5 * yaw), 0.0, 0.0, sin(0.5 * yaw))
-        return pos, _mul(self.quat, qy)
+        return pos, quat_mul(self.quat, yaw_quat(yaw))
 
     def slope_along(self, yaw: float) -> float:
         """rad the ground rises along heading ``yaw``."""
         return atan(self._grad[0] * cos(yaw) + self._grad[1] * sin(yaw))
-
-
-def _mul(a, b):
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return (
-        aw * bw - ax * bx - ay * by - az * bz,
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-    )
 
 
 def _rough(t: Terrain, step: float, rng: np.random.Generator) -> np.ndarray:
