@@ -117,3 +117,34 @@ class DisturbableSim(SimBackend, Protocol):
     def ground_height(self, x: float, y: float) -> float:
         """World z (m) of the ground at (x, y): 0 on the flat floor."""
         ...
+
+
+class Wrapper:
+    """A backend in front of another: every attribute a subclass does not define is the inner
+    backend's, so the wrapped backend satisfies the same contract (disturbances, the
+    estimator's stage, a recorder)."""
+
+    def __init__(self, inner: Any) -> None:
+        self.inner = inner
+
+    def __getattr__(self, name: str) -> Any:  # only for what this class does not define
+        return getattr(self.inner, name)
+
+    @property
+    def state_age(self) -> float:
+        return self.inner.state_age
+
+    def reset(self, start: tuple[float, float, float] | None = None) -> RobotState:
+        return self.inner.reset(start)
+
+    def step(self, cmd: JointCommand) -> RobotState:
+        return self.inner.step(cmd)
+
+    def warnings(self) -> list[str]:
+        return self.inner.warnings()
+
+    def stats(self) -> dict:
+        return self.inner.stats()
+
+    def close(self) -> None:
+        self.inner.close()

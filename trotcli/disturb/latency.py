@@ -13,8 +13,8 @@ from __future__ import annotations
 
 from collections import deque
 
+from trotcli.backends.base import Wrapper
 from trotcli.control.types import JointCommand, RobotState
-from trotcli.disturb.wrapper import Wrapper
 
 
 class CommandLatency(Wrapper):

@@ -8,9 +8,9 @@ trot's torques stay well below the limit).
 
 from __future__ import annotations
 
+from trotcli.backends.base import Wrapper
 from trotcli.control.types import JointCommand, RobotState
 from trotcli.disturb.config import Motor
-from trotcli.disturb.wrapper import Wrapper
 
 
 class MotorFactors(Wrapper):

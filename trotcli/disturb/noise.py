@@ -15,10 +15,10 @@ from __future__ import annotations
 from dataclasses import replace
 from math import cos, sin, sqrt
 
+from trotcli.backends.base import Wrapper
 from trotcli.control.types import JointCommand, RobotState
 from trotcli.disturb.config import Noise
 from trotcli.disturb.streams import stream
-from trotcli.disturb.wrapper import Wrapper
 from trotcli.geometry import quat_mul, quat_rotate
 
 

@@ -13,10 +13,10 @@ from __future__ import annotations
 
 from math import atan2, cos, radians, sin
 
+from trotcli.backends.base import Wrapper
 from trotcli.control.types import JointCommand, RobotState
 from trotcli.disturb.config import Push
 from trotcli.disturb.streams import stream
-from trotcli.disturb.wrapper import Wrapper
 
 
 class Pushes(Wrapper):

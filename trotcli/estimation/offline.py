@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from trotcli.backends.base import Wrapper
 from trotcli.control.types import JointCommand, RobotState
 from trotcli.estimation.base import Estimator, Sensors
 from trotcli.geometry import wrap, yaw_of
@@ -42,19 +43,13 @@ class Recording:
     vel: np.ndarray
 
 
-class RecordingBackend:
+class RecordingBackend(Wrapper):
     """A backend that records each state it returns (see :class:`Recording`)."""
 
     def __init__(self, inner) -> None:
-        self.inner = inner
-        for attr in ("name", "engine", "simulated", "has_pose_stream", "controller_overrides"):
-            setattr(self, attr, getattr(inner, attr))
+        super().__init__(inner)
         self.rows: list[tuple[list[int], RobotState]] = []
         self.start: tuple[float, float, float] = (0.0, 0.0, 0.0)
-
-    @property
-    def state_age(self) -> float:
-        return self.inner.state_age
 
     def reset(self, start=None) -> RobotState:
         self.start = start if start is not None else (0.0, 0.0, 0.0)
@@ -66,15 +61,6 @@ class RecordingBackend:
         s = self.inner.step(cmd)
         self.rows.append((list(cmd.phase), s))
         return s
-
-    def warnings(self) -> list[str]:
-        return self.inner.warnings()
-
-    def stats(self) -> dict:
-        return self.inner.stats()
-
-    def close(self) -> None:
-        self.inner.close()
 
     def recording(self, name: str, t_zero: float) -> Recording:
         rows = self.rows

@@ -15,6 +15,7 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
+from trotcli.backends.base import Wrapper
 from trotcli.backends.pose import UdpPoseSource
 from trotcli.control.types import JointCommand, RobotState
 from trotcli.estimation.base import Estimate, Estimator, Sensors
@@ -113,25 +114,18 @@ class EstimatorPose:
         return self.stream.age(now) if self.stream is not None else math.inf
 
 
-class EstimatedBackend:
+class EstimatedBackend(Wrapper):
     """A simulator whose states carry the estimate: ``pos``, ``vel``, ``quat`` and
     ``omega_world`` are the estimator's, everything measured is the simulator's. The latest
     truth is :attr:`truth`, the latest estimate :attr:`estimate`. ``contact``: pass the
     simulator's foot contacts to the estimator (False: the commanded phases alone)."""
 
     def __init__(self, inner: Any, estimator: Estimator, *, contact: bool = True) -> None:
-        self.inner = inner
+        super().__init__(inner)
         self.estimator = estimator
         self.contact = contact
         self.truth: RobotState | None = None
         self.estimate: Estimate | None = None
-
-    def __getattr__(self, name: str) -> Any:  # the inner backend's contract, unchanged
-        return getattr(self.inner, name)
-
-    @property
-    def state_age(self) -> float:
-        return self.inner.state_age
 
     def _estimated(self, s: RobotState, e: Estimate) -> RobotState:
         self.truth, self.estimate = s, e
@@ -146,12 +140,3 @@ class EstimatedBackend:
         s = self.inner.step(cmd)
         sensors = Sensors.from_state(s, contact=self.contact)
         return self._estimated(s, self.estimator.update(sensors, cmd.phase))
-
-    def warnings(self) -> list[str]:
-        return self.inner.warnings()
-
-    def stats(self) -> dict:
-        return self.inner.stats()
-
-    def close(self) -> None:
-        self.inner.close()
